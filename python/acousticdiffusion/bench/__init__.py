@@ -1,0 +1,1 @@
+"""Benchmarks: each target compares against a reference measured in the same run."""
