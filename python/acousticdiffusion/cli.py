@@ -17,6 +17,7 @@ from collections.abc import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("acousticdiffusion.demo", "run the end-to-end demo and write a report with plots"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
+    "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
 }
 
 

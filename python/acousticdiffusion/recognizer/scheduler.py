@@ -1,0 +1,59 @@
+"""Window scheduler: a trailing window per active track every ``hop_s`` of that track's audio.
+
+Time comes from the audio itself (samples received per track, i.e. ODAS hops), never from arrival.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from acousticdiffusion.recognizer.ring_buffer import TrackAudioBuffers
+
+
+@dataclass(frozen=True)
+class DueWindow:
+    track_id: int
+    time_s: float  # stream time of the window's last sample
+    audio: np.ndarray  # raw trailing audio, oldest first, at most the window length
+
+
+class WindowScheduler:
+    """Feeds ODAS hops into :class:`TrackAudioBuffers` and says which windows are due.
+
+    A track emits its first window once it has ``hop_s`` of audio, then one every ``hop_s``; each
+    window is the trailing ``window_samples`` (or everything so far while the track is younger).
+    Tracks that leave SST are forgotten.
+    """
+
+    def __init__(self, window_samples: int, sample_rate: int = 16000, hop_s: float = 0.5) -> None:
+        if hop_s <= 0:
+            raise ValueError(f"hop_s must be > 0, got {hop_s}")
+        self.sample_rate = int(sample_rate)
+        self.hop_samples = int(round(hop_s * sample_rate))
+        if self.hop_samples <= 0:
+            raise ValueError(f"hop_s={hop_s} is shorter than one sample at {sample_rate} Hz")
+        self.buffers = TrackAudioBuffers(window_samples)
+        self._emitted: dict[int, int] = {}
+        self._stream_samples = 0
+
+    def feed(self, slot_ids: Iterable[int], frames: np.ndarray) -> list[DueWindow]:
+        """Push one hop of separated audio ((hop, n_slots)) with its slots' track ids; return the
+        windows due after it, in slot order."""
+        ids = [int(i) for i in slot_ids]
+        self.buffers.push_slots(ids, frames)
+        self._stream_samples += int(np.asarray(frames).shape[0])
+        live = [i for i in ids if i > 0]
+        self.buffers.retain(live)
+        for tid in [t for t in self._emitted if t not in set(live)]:
+            del self._emitted[tid]
+        due: list[DueWindow] = []
+        t = self._stream_samples / self.sample_rate
+        for tid in live:
+            count = self.buffers.total_samples(tid) // self.hop_samples
+            if count > self._emitted.get(tid, 0):
+                self._emitted[tid] = count
+                due.append(DueWindow(tid, t, self.buffers.latest(tid)))
+        return due

@@ -1,0 +1,54 @@
+"""Test helpers for the recognizer tests: locate and read the real ODAS captures."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED_CHECKPOINT = REPO / "models" / "recognizer" / "embedded"
+
+
+def captures_dir() -> Path:
+    env = os.environ.get("AD_ODAS_CAPTURES")
+    return Path(env) if env else REPO.parent / "shared" / "odas-captures"
+
+
+def read_sst(path: Path) -> list[dict]:
+    """Concatenated pretty-printed JSON objects -> list of messages."""
+    text = path.read_text(encoding="utf-8")
+    dec = json.JSONDecoder()
+    out, i = [], 0
+    while True:
+        while i < len(text) and text[i].isspace():
+            i += 1
+        if i >= len(text):
+            return out
+        obj, i = dec.raw_decode(text, i)
+        out.append(obj)
+
+
+@dataclass(frozen=True)
+class Capture:
+    name: str
+    slot_ids: np.ndarray  # (hops, slots) SST track id per slot
+    audio: np.ndarray  # (frames, slots) float32 separated audio
+    truth: dict
+    hop: int = 128
+
+    def hops(self):
+        for i in range(self.slot_ids.shape[0]):
+            yield self.slot_ids[i], self.audio[i * self.hop : (i + 1) * self.hop]
+
+
+def load_capture(name: str) -> Capture:
+    d = captures_dir() / name
+    msgs = read_sst(d / "sst.json")
+    ids = np.array([[s["id"] for s in m["src"]] for m in msgs], dtype=np.int64)
+    raw = np.fromfile(d / "separated.raw", dtype="<i2").reshape(-1, ids.shape[1])
+    truth = json.loads((d / "truth.json").read_text(encoding="utf-8"))
+    return Capture(name, ids, raw.astype(np.float32) / 32768.0, truth)
