@@ -17,6 +17,13 @@ if [ ! -x .venv/bin/python ]; then
 fi
 export VIRTUAL_ENV="$AD_ROOT/.venv"
 export PATH="$VIRTUAL_ENV/bin:$PATH"
+if ! command -v espeak-ng >/dev/null 2>&1 || ! command -v sox >/dev/null 2>&1; then
+    # the recognizer's synthesized fitting/test set speaks with espeak-ng (Debian packages)
+    echo "[env] installing espeak-ng and sox (apt-get)" >&2
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    ($SUDO apt-get update -qq && $SUDO apt-get install -y -qq espeak-ng sox) >&2 \
+        || echo "[env] could not install espeak-ng/sox: synthesized-speech tests will be skipped" >&2
+fi
 echo "[env] installing Python dependencies (uv)" >&2
 uv pip install --quiet -r pyproject.toml --extra train --extra viz --extra dev
 echo "[env] building the Rust extension (maturin develop --release)" >&2
