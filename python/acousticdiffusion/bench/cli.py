@@ -13,6 +13,7 @@ import json
 # target -> module
 TARGETS: dict[str, str] = {
     "field": "acousticdiffusion.bench.field",
+    "recognizer": "acousticdiffusion.bench.recognizer",
 }
 
 
