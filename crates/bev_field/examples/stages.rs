@@ -31,5 +31,12 @@ fn main() {
         tr += (d - c).as_secs_f64();
     }
     let us = |v: f64| v / iters as f64 * 1e6;
+    let g: Vec<f32> = (0..size * size).map(|k| -((k % 977) as f32) * 0.05).collect();
+    let t0 = Instant::now();
+    for _ in 0..2000 { std::hint::black_box(bev_field::readout::readout(std::hint::black_box(&g), size, 0.125)); }
+    println!("readout alone: {:.2} ns/cell", t0.elapsed().as_secs_f64() / 2000.0 / (size * size) as f64 * 1e9);
     println!("size {size}: predict {:.1} us, observe {:.1} us, render+readout {:.1} us, (extra 3 readouts {:.1} us)", us(tp), us(to), us(tr), us(tx));
 }
+
+#[allow(dead_code)]
+fn micro() {}

@@ -26,6 +26,7 @@ mod field;
 mod raymap;
 pub mod readout;
 pub mod render;
+mod simd;
 mod store;
 pub mod warp;
 

@@ -2,6 +2,7 @@
 
 use crate::fastmath::{exp_f32, exp_shifted};
 use crate::render::cell_center;
+use crate::simd::multiversion;
 
 /// Summary of one channel's posterior pi = softmax(L) over the robot-centric grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,6 +47,7 @@ impl Readout {
 
 const LANES: usize = 8;
 
+multiversion! {
 /// Maximum of a slice, in independent lanes so that it vectorizes.
 pub(crate) fn max_of(grid: &[f32]) -> f32 {
     let mut lanes = [f32::NEG_INFINITY; LANES];
@@ -58,12 +60,21 @@ pub(crate) fn max_of(grid: &[f32]) -> f32 {
     }
     rest.iter().chain(lanes.iter()).copied().fold(f32::NEG_INFINITY, f32::max)
 }
+}
 
 /// One pass over the cells: max, then weighted sums with a fast exp (no posterior is stored).
 /// Sums run in 8 independent f32 lanes per row (vectorizable) and are accumulated in f64 across rows.
 pub fn readout(grid: &[f32], n: usize, res: f64) -> Readout {
     let max = max_of(grid);
     let xs: Vec<f32> = (0..n).map(|ix| cell_center(ix, n, res) as f32).collect();
+    let (z, sx, sy, sxx, sxy, syy, sl) = moments(grid, n, res, max, &xs);
+    summarize(n, z, sx, sy, sxx, sxy, syy, sl)
+}
+
+type Moments = (f64, f64, f64, f64, f64, f64, f64);
+
+multiversion! {
+fn moments(grid: &[f32], n: usize, res: f64, max: f32, xs: &[f32]) -> Moments {
     let (mut z, mut sx, mut sy, mut sxx, mut sxy, mut syy, mut sl) =
         (0f64, 0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
     for (iy, row) in grid.chunks_exact(n).enumerate() {
@@ -100,6 +111,12 @@ pub fn readout(grid: &[f32], n: usize, res: f64) -> Readout {
         syy += rz * y * y;
         sl += rl;
     }
+    (z, sx, sy, sxx, sxy, syy, sl)
+}
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summarize(n: usize, z: f64, sx: f64, sy: f64, sxx: f64, sxy: f64, syy: f64, sl: f64) -> Readout {
     let cx = sx / z;
     let cy = sy / z;
     let vxx = (sxx / z - cx * cx).max(0.0);

@@ -37,7 +37,6 @@ pub(crate) fn render(
     let views: [&mut [f32]; 3] = [view0, view1, view2];
     debug_assert_eq!(grids[0].len(), mcells);
     let mi = m as i64;
-    let (c32, s32) = (c as f32, s as f32);
     let inside = |fx: f64, fy: f64| fx >= 0.0 && fy >= 0.0 && fx < (m - 1) as f64 && fy < (m - 1) as f64;
     for iy in 0..n {
         let yr = cell_center(iy, n, 1.0);
@@ -52,12 +51,11 @@ pub(crate) fn render(
         if row_inside {
             // Fast path: every tap of this row lies inside the store (a segment between two
             // inside points stays inside the convex store), so indices need no bounds checks.
-            let (fx0, fy0) = (fx0 as f32, fy0 as f32);
             for ix in 0..n {
-                let fx = fx0 + c32 * ix as f32;
-                let fy = fy0 + s32 * ix as f32;
+                let fx = fx0 + c * ix as f64;
+                let fy = fy0 + s * ix as f64;
                 let (i0, j0) = ((fx as usize).min(m - 2), (fy as usize).min(m - 2));
-                let (tx, ty) = (fx - i0 as f32, fy - j0 as f32);
+                let (tx, ty) = ((fx - i0 as f64) as f32, (fy - j0 as f64) as f32);
                 let idx = j0 * m + i0;
                 for ch in 0..Channel::COUNT {
                     let g = &grids[ch][idx..idx + m + 2];

@@ -9,6 +9,7 @@
 use rayon::prelude::*;
 
 use crate::config::Channel;
+use crate::simd::multiversion;
 
 /// Per-channel linear form of a tick's fused evidence: e(q) = a * ux(q) + b * uy(q) - k, where
 /// (ux, uy) is the unit vector from the robot to q in the odom frame (zero outside the sensing
@@ -145,17 +146,7 @@ impl Store {
             (self.min_range * self.min_range) as f32,
             (self.max_range * self.max_range) as f32,
         );
-        let fill_row = |j: usize, ux: &mut [f32], uy: &mut [f32]| {
-            let dy = dys[j];
-            for i in 0..m {
-                let dx = dxs[i];
-                let r2 = dx * dx + dy * dy;
-                let inside = r2 >= r2min && r2 <= r2max && r2 > 0.0;
-                let inv = if inside { 1.0 / r2.sqrt() } else { 0.0 };
-                ux[i] = dx * inv;
-                uy[i] = dy * inv;
-            }
-        };
+        let fill_row = |j: usize, ux: &mut [f32], uy: &mut [f32]| unit_row(&dxs, dys[j], r2min, r2max, ux, uy);
         if self.parallel {
             self.ux
                 .par_chunks_mut(m)
@@ -184,11 +175,7 @@ impl Store {
             }
             let (a, b, k) = (e.a as f32, e.b as f32, e.k as f32);
             let grid = &mut self.data[c * cells..(c + 1) * cells];
-            let apply = |g: &mut [f32], ux: &[f32], uy: &[f32]| {
-                for ((v, &u), &w) in g.iter_mut().zip(ux).zip(uy) {
-                    *v = (*v + (a * u + b * w - k)).clamp(lo, hi);
-                }
-            };
+            let apply = |g: &mut [f32], ux: &[f32], uy: &[f32]| apply_linear(g, ux, uy, a, b, k, lo, hi);
             if self.parallel {
                 grid.par_chunks_mut(m)
                     .zip(self.ux.par_chunks(m).zip(self.uy.par_chunks(m)))
@@ -216,4 +203,27 @@ impl Store {
         let cells = self.m * self.m;
         &self.data[c * cells..(c + 1) * cells]
     }
+}
+
+multiversion! {
+/// Unit vectors from the robot to one row of cells (offsets `dxs`, `dy`), zero outside the annulus.
+fn unit_row(dxs: &[f32], dy: f32, r2min: f32, r2max: f32, ux: &mut [f32], uy: &mut [f32]) {
+    for ((&dx, ox), oy) in dxs.iter().zip(ux.iter_mut()).zip(uy.iter_mut()) {
+        let r2 = dx * dx + dy * dy;
+        let inside = r2 >= r2min && r2 <= r2max && r2 > 0.0;
+        let inv = if inside { 1.0 / r2.sqrt() } else { 0.0 };
+        *ox = dx * inv;
+        *oy = dy * inv;
+    }
+}
+}
+
+multiversion! {
+/// g = clamp(g + a ux + b uy - k, lo, hi), the fused evidence of one channel.
+#[allow(clippy::too_many_arguments)]
+fn apply_linear(g: &mut [f32], ux: &[f32], uy: &[f32], a: f32, b: f32, k: f32, lo: f32, hi: f32) {
+    for ((v, &u), &w) in g.iter_mut().zip(ux).zip(uy) {
+        *v = (*v + (a * u + b * w - k)).clamp(lo, hi);
+    }
+}
 }

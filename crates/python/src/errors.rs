@@ -1,16 +1,15 @@
 //! Python exception classes for the Rust cores (one class per core error enum, polars style).
 use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyValueError};
-
-create_exception!(
-    _core,
-    AcousticDiffusionError,
-    PyException,
-    "Base class of every error raised by the compiled core."
-);
+use pyo3::exceptions::PyValueError;
+use pyo3::PyErr;
 create_exception!(
     _core,
     FieldError,
     PyValueError,
     "Invalid BEV field configuration or input (bev_field::FieldError)."
 );
+
+/// Map the field core's error enum to its Python class; the message names the field and value.
+pub fn field_err(e: bev_field::FieldError) -> PyErr {
+    FieldError::new_err(e.to_string())
+}

@@ -1,0 +1,1 @@
+"""Plain numpy implementations of the compiled algorithms: test oracles and benchmark references."""
