@@ -118,3 +118,20 @@ def test_ast_checkpoint_refuses_the_wrong_backend(ast_setup) -> None:
         load_recognizer(ckdir, backend="embedded")
     with pytest.raises(CheckpointError, match="ONNX model not found"):
         load_recognizer(ckdir, backend="ast", onnx_path=ckdir / "missing.onnx")
+
+
+def test_fit_recognizer_cli_ast_with_onnx_export(ast_setup, tmp_path: Path) -> None:
+    import argparse
+
+    from acousticdiffusion.recognizer import fit_cli
+
+    model, _, _ = ast_setup
+    p = argparse.ArgumentParser()
+    fit_cli.add_arguments(p)
+    args = p.parse_args(["--backend", "ast", "--ast-model", str(model), "--out", str(tmp_path / "ck"),
+                         "--distress", "2", "--calm", "2", "--per-nonspeech", "1", "--epochs", "1", "--export-onnx"])
+    assert fit_cli.run(args) == 0
+    rec = load_recognizer(tmp_path / "ck")  # the runtime: ONNX next to the checkpoint, no torch needed
+    assert rec.backend.name == "ast" and (tmp_path / "ck" / "ast_recognizer.onnx").is_file()
+    out = rec.recognize_audio([np.random.default_rng(0).standard_normal(32000) * 0.1], 16000)
+    assert out[0].latent.shape == (128,)

@@ -85,7 +85,17 @@ def test_int16_downmix_and_scaling() -> None:
         downmix(np.zeros((2, 2, 2)))
     with pytest.raises(TypeError, match="dtype"):
         to_float_audio(np.array(["a"]))
-    assert resample(np.ones(10), 16000, 16000) is not None
+    u8 = to_float_audio(np.array([0, 128, 255], dtype=np.uint8))
+    assert np.allclose(u8, [-1.0, 0.0, 127 / 128])
+
+
+def test_resample_length_and_identity() -> None:
+    x = np.random.default_rng(2).standard_normal(44100)
+    assert resample(x, 16000, 16000) is x
+    assert abs(resample(x, 44100, 16000).shape[0] - 16000) <= 1
+    assert abs(resample(np.zeros(48000), 48000, 16000).shape[0] - 16000) <= 1
+    with pytest.raises(ValueError, match="sample rate"):
+        resample(x, 0, 16000)
 
 
 def test_window_spec_rejects_bad_fields() -> None:
@@ -119,6 +129,10 @@ def test_ring_buffers_keyed_by_track_and_slots() -> None:
     buf.push_slots([5, 0, 9], frames)
     assert buf.track_ids() == [5, 9]
     assert np.all(buf.latest(9) == 3.0) and 0 not in buf
+    assert 5 in buf
+    buf.drop(5)
+    assert 5 not in buf and buf.total_samples(5) == 0
+    buf.push(5, np.ones(4))
     buf.retain([9])
     assert buf.track_ids() == [9]
     with pytest.raises(KeyError, match="track id 5"):

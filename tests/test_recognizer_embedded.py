@@ -72,7 +72,12 @@ def test_mismatched_backend_or_version_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_checkpoint_roundtrip_is_atomic_and_exact(tmp_path: Path) -> None:
     ck = RecognizerCheckpoint.load(SHIPPED_CHECKPOINT)
-    ck.save(tmp_path / "copy")
+    old = os.umask(0o022)
+    try:
+        ck.save(tmp_path / "copy")
+    finally:
+        os.umask(old)
+    assert all((p.stat().st_mode & 0o777) == 0o644 for p in (tmp_path / "copy").iterdir())
     assert sorted(p.name for p in (tmp_path / "copy").iterdir()) == ["meta.json", "weights.safetensors"]
     back = RecognizerCheckpoint.load(tmp_path / "copy", backend="embedded")
     assert back.thresholds == ck.thresholds and back.window == ck.window

@@ -45,6 +45,17 @@ def test_ravdess_and_esc50_loaders(tmp_path: Path) -> None:
         corpora.load_librispeech(tmp_path)
 
 
+def test_librispeech_flac_loader(tmp_path: Path) -> None:
+    soundfile = pytest.importorskip("soundfile")
+    x = np.random.default_rng(1).standard_normal(16000) * 0.1
+    f = tmp_path / "libri" / "19" / "198" / "19-198-0001.flac"
+    f.parent.mkdir(parents=True)
+    soundfile.write(str(f), x, 16000)
+    clips = corpora.load_librispeech(tmp_path / "libri")
+    assert len(clips) == 1 and clips[0].label == "calm" and clips[0].speech and not clips[0].distress
+    assert np.allclose(clips[0].audio, x, atol=1e-4)
+
+
 @pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
 def test_fit_recognizer_cli_writes_a_loadable_checkpoint(tmp_path: Path) -> None:
     p = argparse.ArgumentParser()

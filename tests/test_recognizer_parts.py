@@ -95,3 +95,39 @@ def test_latent_is_level_invariant_and_finite() -> None:
     assert np.all(ef.latent(np.zeros(100), np.zeros(0), 0.0) == 0.0)
     pooled = ef.pool_speech(np.array([0.9, 0.9, 0.1, 0.1, 0.1]))
     assert pooled[2] == pytest.approx(0.4) and pooled[0] > pooled[1]
+
+
+def test_effort_tilt_keeps_level_and_changes_spectrum() -> None:
+    from acousticdiffusion.recognizer.synth_speech import effort_tilt
+
+    x = np.random.default_rng(4).standard_normal(16000)
+    for amount in (-0.8, 0.5):
+        y = effort_tilt(x, amount)
+        assert np.sqrt(np.mean(y**2)) == pytest.approx(np.sqrt(np.mean(x**2)), rel=1e-9)
+    hi = lambda z: np.abs(np.fft.rfft(z))[6000:].sum() / np.abs(np.fft.rfft(z)).sum()  # noqa: E731
+    assert hi(effort_tilt(x, 0.8)) > hi(x) > hi(effort_tilt(x, -0.8))
+
+
+def test_default_checkpoint_dir_env_override(monkeypatch, tmp_path) -> None:
+    from acousticdiffusion.recognizer.interface import CHECKPOINT_ENV, default_checkpoint_dir
+    from recognizer_helpers import SHIPPED_CHECKPOINT
+
+    monkeypatch.delenv(CHECKPOINT_ENV, raising=False)
+    assert default_checkpoint_dir() == SHIPPED_CHECKPOINT
+    monkeypatch.setenv(CHECKPOINT_ENV, str(tmp_path))
+    assert default_checkpoint_dir() == tmp_path
+
+
+def test_embedded_backend_accepts_any_window_length() -> None:
+    from acousticdiffusion.recognizer import Recognizer, RecognizerCheckpoint, WindowSpec
+    from acousticdiffusion.recognizer.embedded import EmbeddedBackend
+    from recognizer_helpers import SHIPPED_CHECKPOINT
+
+    ck = RecognizerCheckpoint.load(SHIPPED_CHECKPOINT)
+    ck.window = WindowSpec(window_samples=16000 * 3 + 100)  # not a multiple of the 512-sample VAD chunk
+    rec = Recognizer(EmbeddedBackend(ck), ck)
+    rng = np.random.default_rng(0)
+    out = rec.recognize_audio([rng.standard_normal(60000) * 0.1, rng.standard_normal(9000) * 0.1], 16000)
+    assert len(out) == 2 and all(r.latent.shape == (128,) for r in out)
+    with pytest.raises(ValueError, match="shape"):
+        rec.recognize([rec.canonicalize(np.zeros(10), 16000).__class__(np.zeros(5, np.float32), 5, 0.0, True)])

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, window_features
+from acousticdiffusion.recognizer.ast_features import AstFeatureSpec
 from acousticdiffusion.recognizer.ast_labels import AUDIOSET_CLASSES, SPEECH_FAMILY
 from acousticdiffusion.recognizer.backend import BackendOutput
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow
@@ -162,6 +162,3 @@ class AstTorchBackend:
         speech, distress, latent, _ = self.run_features(self.features(windows))
         return BackendOutput(speech.astype(np.float64), distress.astype(np.float64), latent)
 
-
-def numpy_features(windows: Sequence[CanonicalWindow], spec: AstFeatureSpec) -> np.ndarray:
-    return window_features(list(windows), spec)

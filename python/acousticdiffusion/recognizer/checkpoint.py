@@ -140,6 +140,9 @@ def _atomic(path: Path, write: Any) -> None:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a checkpoint is shared data
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -37,15 +37,17 @@ class EmbeddedFeaturizer:
     def __call__(self, windows: Sequence[CanonicalWindow]) -> EmbeddedFeatures:
         if not windows:
             return EmbeddedFeatures(np.zeros((0, 3)), np.zeros((0, ef.LATENT_DIM), np.float32))
-        n = windows[0].samples.shape[0]
-        if n % CHUNK:
-            raise ValueError(f"embedded backend needs a window that is a multiple of {CHUNK} samples, got {n}")
+        lengths = {w.samples.shape[0] for w in windows}
+        if len(lengths) != 1:
+            raise ValueError(f"windows in one batch must have one length, got {sorted(lengths)}")
+        pad = (-lengths.pop()) % CHUNK  # front padding up to whole VAD chunks
+        samples = [np.pad(w.samples, (pad, 0)) if pad else w.samples for w in windows]
+        n = samples[0].shape[0]
         chunks = [min(n // CHUNK, -(-w.valid // CHUNK)) for w in windows]
         run = max(chunks)
         probs = np.zeros((len(windows), 0), np.float32)
         if run:
-            batch = np.stack([w.samples[n - run * CHUNK :] for w in windows])
-            probs = self.vad.frame_probs(batch)
+            probs = self.vad.frame_probs(np.stack([x[n - run * CHUNK :] for x in samples]))
         stats = np.zeros((len(windows), 3))
         lat = np.zeros((len(windows), ef.LATENT_DIM), np.float32)
         for i, (w, k) in enumerate(zip(windows, chunks)):
@@ -53,8 +55,8 @@ class EmbeddedFeaturizer:
             if w.silent:
                 p = np.zeros_like(p)
             stats[i] = ef.pool_speech(p)
-            real = w.samples[n - k * CHUNK :] if k else w.samples[:0]
-            lat[i] = ef.latent(real, p, w.valid / n)
+            real = samples[i][n - k * CHUNK :] if k else samples[i][:0]
+            lat[i] = ef.latent(real, p, w.valid / w.samples.shape[0])
         return EmbeddedFeatures(stats, lat)
 
 

@@ -68,7 +68,7 @@ def _reverb(rng: np.random.Generator, x: np.ndarray, sr: int) -> np.ndarray:
 def _channel(rng: np.random.Generator, x: np.ndarray, sr: int) -> np.ndarray:
     """Random microphone/beamformer colouring, independent of the label: a tilt and a low-pass."""
     if rng.random() < 0.5:
-        x = effort_tilt(x, float(rng.uniform(-0.8, 0.8)))
+        x = effort_tilt(x, float(rng.uniform(-0.8, 0.8)), sr)
     if rng.random() < 0.5:
         spec = np.fft.rfft(x)
         f = np.fft.rfftfreq(x.size, 1.0 / sr)

@@ -98,9 +98,10 @@ def draw_utterance(rng: np.random.Generator, distress: bool, split: str) -> Utte
                      int(rng.integers(135, 171)), int(rng.integers(90, 131)), False)
 
 
-def effort_tilt(x: np.ndarray, amount: float) -> np.ndarray:
-    """Spectral tilt: mix in the first difference (positive amount boosts the highs, negative cuts
-    them), keeping the level. Used label-independently as channel variation."""
-    d = np.concatenate([[0.0], np.diff(x)])
-    y = x + amount * 4.0 * d
+def effort_tilt(x: np.ndarray, amount: float, sample_rate: int = 16000) -> np.ndarray:
+    """Spectral tilt of ``amount * 6`` dB per octave around 1 kHz (positive boosts the highs,
+    negative cuts them), keeping the level. Used label-independently as channel variation."""
+    spec = np.fft.rfft(x)
+    f = np.maximum(np.fft.rfftfreq(x.size, 1.0 / sample_rate), 100.0)
+    y = np.fft.irfft(spec * (f / 1000.0) ** amount, n=x.size)
     return y * (np.sqrt(np.mean(x * x)) / max(np.sqrt(np.mean(y * y)), 1e-12))
