@@ -7,7 +7,7 @@ fn main() {
     let cfg = FieldConfig { size, resolution: 16.0 / size as f64, parallel_min_cells: usize::MAX, ..FieldConfig::default() };
     let mut f = BevField::new(cfg).unwrap();
     let (mut tp, mut to, mut tr, mut tx) = (0f64, 0f64, 0f64, 0f64);
-    let iters = 2000;
+    let iters: usize = std::env::var("ITERS").map(|v| v.parse().unwrap()).unwrap_or(2000);
     for k in 0..iters {
         let t = k as f64 * 0.01;
         let a = Instant::now();
@@ -33,8 +33,8 @@ fn main() {
     let us = |v: f64| v / iters as f64 * 1e6;
     let g: Vec<f32> = (0..size * size).map(|k| -((k % 977) as f32) * 0.05).collect();
     let t0 = Instant::now();
-    for _ in 0..2000 { std::hint::black_box(bev_field::readout::readout(std::hint::black_box(&g), size, 0.125)); }
-    println!("readout alone: {:.2} ns/cell", t0.elapsed().as_secs_f64() / 2000.0 / (size * size) as f64 * 1e9);
+    for _ in 0..iters { std::hint::black_box(bev_field::readout::readout(std::hint::black_box(&g), size, 0.125)); }
+    println!("readout alone: {:.2} ns/cell", t0.elapsed().as_secs_f64() / iters as f64 / (size * size) as f64 * 1e9);
     println!("size {size}: predict {:.1} us, observe {:.1} us, render+readout {:.1} us, (extra 3 readouts {:.1} us)", us(tp), us(to), us(tr), us(tx));
 }
 

@@ -1,6 +1,6 @@
 //! Softmax readouts of a log-odds grid: posterior, centroid, covariance, confidence.
 
-use crate::fastmath::{exp_f32, exp_shifted};
+use crate::fastmath::{exp_nonpos, exp_shifted};
 use crate::render::cell_center;
 use crate::simd::multiversion;
 
@@ -84,7 +84,7 @@ fn moments(grid: &[f32], n: usize, res: f64, max: f32, xs: &[f32]) -> Moments {
         for (vals, xv) in row[..full].chunks_exact(LANES).zip(xs[..full].chunks_exact(LANES)) {
             for l in 0..LANES {
                 let d = vals[l] - max;
-                let w = exp_f32(d);
+                let w = exp_nonpos(d);
                 let x = xv[l];
                 rz[l] += w;
                 rx[l] += w * x;
@@ -94,7 +94,7 @@ fn moments(grid: &[f32], n: usize, res: f64, max: f32, xs: &[f32]) -> Moments {
         }
         for ix in full..n {
             let d = row[ix] - max;
-            let w = exp_f32(d);
+            let w = exp_nonpos(d);
             let x = xs[ix];
             rz[0] += w;
             rx[0] += w * x;

@@ -126,7 +126,7 @@ impl Store {
                 let dst = (j * m + i_lo) as usize;
                 self.scratch[dst..dst + width].copy_from_slice(&grid[src..src + width]);
             }
-            grid.copy_from_slice(&self.scratch);
+            grid.swap_with_slice(&mut self.scratch);
         }
         self.ox += di;
         self.oy += dj;
@@ -192,9 +192,9 @@ impl Store {
             return;
         }
         if self.parallel {
-            self.data.par_chunks_mut(4096).for_each(|ch| ch.iter_mut().for_each(|v| *v *= rho));
+            self.data.par_chunks_mut(4096).for_each(|ch| scale(ch, rho));
         } else {
-            self.data.iter_mut().for_each(|v| *v *= rho);
+            scale(&mut self.data, rho);
         }
     }
 
@@ -225,5 +225,12 @@ fn apply_linear(g: &mut [f32], ux: &[f32], uy: &[f32], a: f32, b: f32, k: f32, l
     for ((v, &u), &w) in g.iter_mut().zip(ux).zip(uy) {
         *v = (*v + (a * u + b * w - k)).clamp(lo, hi);
     }
+}
+}
+
+multiversion! {
+/// v *= rho for every value.
+fn scale(values: &mut [f32], rho: f32) {
+    values.iter_mut().for_each(|v| *v *= rho);
 }
 }
