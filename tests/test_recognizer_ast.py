@@ -12,12 +12,12 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 torch = pytest.importorskip("torch")
 transformers = pytest.importorskip("transformers")
 
-from acousticdiffusion.recognizer import CheckpointError, Recognizer, RecognizerCheckpoint, load_recognizer  # noqa: E402
-from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, fbank, window_features  # noqa: E402
-from acousticdiffusion.recognizer.ast_labels import SPEECH_FAMILY  # noqa: E402
-from acousticdiffusion.recognizer.embedded import EmbeddedBackend  # noqa: E402
-from acousticdiffusion.recognizer.synth import SynthSpec, synthesize  # noqa: E402
-from acousticdiffusion.recognizer.synth_speech import espeak_available  # noqa: E402
+from acousticdiffusion.recognizer import CheckpointError, Recognizer, RecognizerCheckpoint, load_recognizer
+from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, fbank, window_features
+from acousticdiffusion.recognizer.ast_labels import SPEECH_FAMILY
+from acousticdiffusion.recognizer.embedded import EmbeddedBackend
+from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
+from acousticdiffusion.recognizer.synth_speech import espeak_available
 
 pytestmark = pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
 

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from acousticdiffusion.recognizer.canonicalize import (
     WindowSpec,
     canonicalize,
@@ -16,6 +13,8 @@ from acousticdiffusion.recognizer.canonicalize import (
 )
 from acousticdiffusion.recognizer.ring_buffer import TrackAudioBuffers
 from acousticdiffusion.recognizer.scheduler import WindowScheduler
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 SPEC = WindowSpec()
 

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 import pytest
-
 from acousticdiffusion.recognizer.config import RecognizerConfig
 from recognizer_helpers import SHIPPED_CHECKPOINT
 

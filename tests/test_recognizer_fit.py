@@ -8,9 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from acousticdiffusion.recognizer import RecognizerCheckpoint, load_recognizer
-from acousticdiffusion.recognizer import corpora, fit_cli
+from acousticdiffusion.recognizer import RecognizerCheckpoint, corpora, fit_cli, load_recognizer
 from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
 from acousticdiffusion.recognizer.synth_speech import espeak_available
 

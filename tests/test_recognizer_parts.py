@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from acousticdiffusion.recognizer import embedded_features as ef
 from acousticdiffusion.recognizer.logistic import balanced_threshold, fit_logistic
 from acousticdiffusion.recognizer.roles import Role, assign_roles, logit, preference
@@ -104,7 +103,7 @@ def test_effort_tilt_keeps_level_and_changes_spectrum() -> None:
     for amount in (-0.8, 0.5):
         y = effort_tilt(x, amount)
         assert np.sqrt(np.mean(y**2)) == pytest.approx(np.sqrt(np.mean(x**2)), rel=1e-9)
-    hi = lambda z: np.abs(np.fft.rfft(z))[6000:].sum() / np.abs(np.fft.rfft(z)).sum()  # noqa: E731
+    hi = lambda z: np.abs(np.fft.rfft(z))[6000:].sum() / np.abs(np.fft.rfft(z)).sum()
     assert hi(effort_tilt(x, 0.8)) > hi(x) > hi(effort_tilt(x, -0.8))
 
 

@@ -67,6 +67,7 @@ def bench_embedded(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def bench_ast(args: argparse.Namespace) -> dict[str, Any]:
+    import onnxruntime as ort
     import torch
     from transformers import ASTConfig, ASTForAudioClassification
 
@@ -74,8 +75,6 @@ def bench_ast(args: argparse.Namespace) -> dict[str, Any]:
     from acousticdiffusion.recognizer.ast_torch import build_heads, build_module
     from acousticdiffusion.recognizer.canonicalize import WindowSpec
     from acousticdiffusion.recognizer.export_onnx import export_module_onnx, quantize_dynamic_int8
-
-    import onnxruntime as ort
 
     torch.manual_seed(0)
     torch.set_num_threads(args.threads)
@@ -110,7 +109,7 @@ def bench_ast(args: argparse.Namespace) -> dict[str, Any]:
             opts.intra_op_num_threads = args.threads
             sess = ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
             got = sess.run(None, {"input_values": feats})
-            t = _time(lambda: sess.run(None, {"input_values": feats}), args.reps) + t_feat
+            t = _time(lambda s=sess: s.run(None, {"input_values": feats}), args.reps) + t_feat
             names = ("speech_logit", "distress_logit", "latent", "audioset_logits")
             out[f"ast_{tag}_s_per_window"] = t
             out[f"ast_{tag}_windows_per_s"] = 1.0 / t

@@ -110,7 +110,7 @@ def build_module(net: Any, heads: Any) -> Any:
             self.heads = heads
             self.register_buffer("speech_idx", speech_idx, persistent=False)
 
-        def forward(self, input_values: torch.Tensor):  # noqa: ANN201
+        def forward(self, input_values: torch.Tensor):
             out = self.net.audio_spectrogram_transformer(input_values)
             seq = out.last_hidden_state
             pooled = (seq[:, 0] + seq[:, 1]) / 2  # what ASTForAudioClassification classifies

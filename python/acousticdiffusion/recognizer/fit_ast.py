@@ -39,8 +39,8 @@ def fit_ast(clips: Sequence[Clip], model: str | Path, spec: WindowSpec | None = 
             provenance: dict | None = None) -> RecognizerCheckpoint:
     import torch
 
-    from acousticdiffusion.recognizer.ast_torch import build_heads, feature_spec_of, heads_state, load_ast
     from acousticdiffusion.recognizer.ast_features import window_features
+    from acousticdiffusion.recognizer.ast_torch import build_heads, feature_spec_of, heads_state, load_ast
 
     cfg = cfg or AstFitConfig()
     spec = spec or WindowSpec()
