@@ -44,8 +44,8 @@ class FieldConfig:
     max_range: float = 12.0
     effective_sample_factor: float = 0.5
     """Scale of each observation's log-likelihood: 10 Hz bearings of one track are correlated."""
-    parallel_min_cells: int = 1 << 17
-    """Store sizes (cells) from which rayon parallelizes the per-cell passes."""
+    parallel_min_cells: int = 1 << 20
+    """Store size (cells, about 2 N^2) from which rayon parallelizes the per-cell store passes."""
 
     @classmethod
     def from_toml(cls, path: str | Path) -> FieldConfig:

@@ -91,7 +91,7 @@ impl Default for FieldConfig {
             min_range: 0.3,
             max_range: 12.0,
             effective_sample_factor: 0.5,
-            parallel_min_cells: 1 << 17,
+            parallel_min_cells: 1 << 20,
         }
     }
 }
