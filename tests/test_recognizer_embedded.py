@@ -116,27 +116,27 @@ def test_real_odas_caller_and_neutral_speaker_attract(rec) -> None:
 
 
 @needs_captures
-@pytest.mark.parametrize("scene", ["caller_only", "caller_vs_phone", "rotating_caller"])
-def test_real_odas_caller_track_is_speech(rec, scene: str) -> None:
+@pytest.mark.parametrize("scene", ["caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller"])
+def test_real_odas_tracks_get_the_role_of_their_source(rec, scene: str) -> None:
+    """Every track with 4 s of audio: ATTRACT if its nearest true source speaks, NEUTRAL if it is a
+    telephone (or music, domestic noise)."""
     cap = load_capture(scene)
     tracks = run_capture(rec, scene)
-    phone = [s for s in cap.truth["sources"] if s["class"] == "telephone"]
-    caller = next(s for s in cap.truth["sources"] if s["class"] == "caller_distress")
-    for tid, rows in tracks.items():
-        if len(rows) < 8:
-            continue  # short-lived candidates
-        final = rows[-1][2]
-        if phone and not caller:
-            assert final.role is Role.NEUTRAL
-        else:
-            assert final.role is Role.ATTRACT, (scene, tid)
     assert tracks, f"no track in {scene}"
-    # the telephone in caller_vs_phone was never tracked by ODAS (see its README); if a future capture
-    # tracks it, its track must be NEUTRAL: checked here by its audio alone
-    if phone:
-        rng = np.random.default_rng(0)
-        ring = telephone(rng, 163840, 16000)
-        assert not rec.recognize_audio([ring], 16000)[0].is_speech
+    checked = 0
+    for tid, rows in tracks.items():
+        src = cap.nearest_source(tid)
+        speech_source = src["class"] in ("caller_distress", "speech_neutral")
+        late = [role for t, _, role in rows if len(rows) >= 8 and t - rows[0][0] >= 3.5]
+        for role in late:
+            assert role.role is (Role.ATTRACT if speech_source else Role.NEUTRAL), (scene, tid, src["name"])
+        checked += bool(late)
+    assert checked >= 1
+    # caller_vs_phone: ODAS never tracked the ring (see its README); its audio alone must be NEUTRAL
+    for src in cap.truth["sources"]:
+        if src["class"] == "telephone":
+            ring = telephone(np.random.default_rng(0), 163840, 16000)
+            assert not rec.recognize_audio([ring], 16000)[0].is_speech
 
 
 def test_synthesized_telephones_are_neutral(rec) -> None:
