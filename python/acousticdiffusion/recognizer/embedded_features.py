@@ -63,20 +63,35 @@ def power_spectrum(x: np.ndarray) -> np.ndarray:
     return spec.real**2 + spec.imag**2
 
 
-def pitch(x: np.ndarray, fmin: float = 70.0, fmax: float = 500.0) -> tuple[np.ndarray, np.ndarray]:
-    """Autocorrelation F0 per 10 ms frame (40 ms analysis): returns (f0 Hz, voicing strength 0..1)."""
+@lru_cache(maxsize=2)
+def _window_autocorr(length: int) -> np.ndarray:
+    w = np.hanning(length)
+    ac = np.correlate(w, w, mode="full")[length - 1 :]
+    return np.maximum(ac / ac[0], 1e-3)
+
+
+def pitch(x: np.ndarray, fmin: float = 70.0, fmax: float = 500.0,
+          select: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Autocorrelation F0 per 10 ms frame (40 ms analysis): returns (f0 Hz, voicing strength 0..1).
+    With a boolean ``select`` over frames only those are analysed (the others get f0 = 0,
+    voicing = 0); the analysed frames' values do not depend on ``select``."""
     fr = frames(x.astype(np.float64), length=640, hop=HOP)
+    f0 = np.zeros(fr.shape[0])
+    strength = np.zeros(fr.shape[0])
+    idx = np.arange(fr.shape[0]) if select is None else np.flatnonzero(select[: fr.shape[0]])
+    if idx.size == 0:
+        return f0, strength
+    fr = fr[idx]
     fr = fr - fr.mean(axis=1, keepdims=True)
     spec = np.fft.rfft(fr * np.hanning(640)[None], n=1280, axis=1)
     ac = np.fft.irfft(spec.real**2 + spec.imag**2, axis=1)[:, :640]
     ac0 = np.maximum(ac[:, :1], 1e-12)
-    win_ac = np.correlate(np.hanning(640), np.hanning(640), mode="full")[639:]
-    r = ac / ac0 / np.maximum(win_ac / win_ac[0], 1e-3)[None]
+    r = ac / ac0 / _window_autocorr(640)[None]
     lo, hi = int(SR / fmax), int(SR / fmin)
     seg = r[:, lo:hi]
-    lag = np.argmax(seg, axis=1) + lo
-    strength = np.clip(seg.max(axis=1), 0.0, 1.0)
-    return SR / lag, strength
+    f0[idx] = SR / (np.argmax(seg, axis=1) + lo)
+    strength[idx] = np.clip(seg.max(axis=1), 0.0, 1.0)
+    return f0, strength
 
 
 def pool_speech(frame_probs: np.ndarray) -> np.ndarray:
@@ -118,9 +133,10 @@ def latent(audio: np.ndarray, vad_probs: np.ndarray, window_fraction: float) -> 
     m_mean, m_std = _wstats(mel, w)
     out[:N_MELS] = m_mean - m_mean.mean()
     out[N_MELS : 2 * N_MELS] = m_std
-    f0, voicing = pitch(x)
+    candidates = loud & (frame_vad > 0.3)  # only these frames can count as voiced below
+    f0, voicing = pitch(x, select=candidates)
     f0, voicing = f0[:t], voicing[:t]
-    voiced = (voicing > 0.45) & loud[: f0.size] & (frame_vad[: f0.size] > 0.3)
+    voiced = (voicing > 0.45) & candidates[: f0.size]
     p = out[2 * N_MELS :]
     if voiced.sum() >= 3:
         lf = np.log(f0[voiced])
