@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
+from acousticdiffusion.recognizer.config import RecognizerConfig
 from acousticdiffusion.recognizer.interface import Recognizer, WindowRecognition, load_recognizer
 from acousticdiffusion.recognizer.ring_buffer import TrackAudioBuffers
 from acousticdiffusion.recognizer.roles import Role, SourceRole, assign_roles
@@ -21,6 +22,7 @@ __all__ = [
     "DueWindow",
     "Recognizer",
     "RecognizerCheckpoint",
+    "RecognizerConfig",
     "Role",
     "SourceRole",
     "TrackAudioBuffers",
