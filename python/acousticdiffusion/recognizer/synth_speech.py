@@ -2,8 +2,8 @@
 
 Distress: short calls for help, raised pitch (espeak ``-p`` 72-95), faster (150-185 wpm), loud
 (``-a`` 170-200). Calm: ordinary sentences, ``-p`` 30-55, 135-170 wpm, ``-a`` 90-130. Both classes use
-male and female voices, so that the probe cannot learn sex for distress. Phrase lists are split in
-a fit half and a held-out half.
+male and female voices, so that the probe cannot learn sex for distress. Phrase lists and espeak
+voice variants are split in a fit half and a held-out half (held-out voices are never fitted on).
 """
 
 from __future__ import annotations
@@ -18,7 +18,10 @@ import numpy as np
 
 from acousticdiffusion.recognizer.canonicalize import resample
 
-VOICES = ("en-us+f3", "en+f2", "en+f4", "en-us+m3", "en+m1", "en+m3")
+VOICES = {
+    "fit": ("en-us+f3", "en+f2", "en+f4", "en-us+m3", "en+m1", "en+m3"),
+    "heldout": ("en+f1", "en-us+f5", "en-gb-scotland+m2", "en+m7", "en-us+linda", "en+adam"),
+}
 
 DISTRESS_PHRASES = {
     "fit": (
@@ -90,7 +93,7 @@ def speak(u: Utterance, sample_rate: int = 16000) -> np.ndarray:
 def draw_utterance(rng: np.random.Generator, distress: bool, split: str) -> Utterance:
     if split not in DISTRESS_PHRASES:
         raise ValueError(f"split must be one of {sorted(DISTRESS_PHRASES)}, got {split!r}")
-    voice = str(rng.choice(VOICES))
+    voice = str(rng.choice(VOICES[split]))
     if distress:
         return Utterance(str(rng.choice(DISTRESS_PHRASES[split])), voice, int(rng.integers(72, 96)),
                          int(rng.integers(150, 186)), int(rng.integers(170, 201)), True)
