@@ -1,0 +1,70 @@
+"""The synthesis configuration: one TOML file (configs/synth.toml) with a table per part."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from acousticdiffusion.expert.potential import ExpertConfig
+from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.scenes.library import LibraryConfig
+from acousticdiffusion.scenes.scene import SceneConfig
+from acousticdiffusion.sim.params import SimParams
+from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.windows.builder import WindowConfig
+
+VAL_WINDOWS = 414
+VAL_FEMALE, VAL_MALE, VAL_NO_CALLER = 160, 136, 118
+VAL_COMPETING_FEMALE, VAL_COMPETING_MALE = 60, 52
+"""Paper Sec. IV-A: 414 = 296 caller windows (160 female, 136 male; 112 with a competing speaker) + 118
+without a caller. The paper does not split the 112 by voice: 60/52 is proportional (160:136)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ShardConfig:
+    """TOML table ``[dataset]``."""
+
+    shard_size: int = 64
+
+    def __post_init__(self) -> None:
+        if self.shard_size < 1:
+            raise ConfigError(f"[dataset] `shard_size` = {self.shard_size}: must be >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthConfig:
+    scene: SceneConfig = SceneConfig()
+    library: LibraryConfig = LibraryConfig()
+    sim: SimParams = SimParams()
+    expert: ExpertConfig = ExpertConfig()
+    windows: WindowConfig = WindowConfig()
+    odas: OdasConfig = OdasConfig()
+    dataset: ShardConfig = ShardConfig()
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> SynthConfig:
+        kinds = {f.name: f.default.__class__ for f in dataclasses.fields(cls)}
+        known = set(kinds)
+        import tomllib
+
+        with Path(path).open("rb") as fh:
+            doc = tomllib.load(fh)
+        unknown = sorted(set(doc) - known)
+        if unknown:
+            raise ConfigError(f"{path}: unknown table(s) {unknown}; known: {sorted(known)}")
+        return cls(**{name: load(kind, path, name) for name, kind in kinds.items()})
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: dataclasses.asdict(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    def content_hash(self) -> str:
+        d = self.as_dict()
+        d["library"].pop("cache_dir", None)
+        return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def default_config_path() -> Path:
+    return Path(__file__).resolve().parents[3] / "configs" / "synth.toml"

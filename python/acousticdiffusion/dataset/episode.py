@@ -1,0 +1,97 @@
+"""One episode: a scene rendered into what the robot would receive (ODAS bytes, odometry, recognitions).
+
+The robot moves for the scene's observation time (``scenes.motion``); for every ODAS hop the true
+direction of each source is computed from the microphone array's pose (the configured extrinsic:
+0.25 m behind, 0.30 m above base_link, rotated 180 deg) and expressed in the array frame, exactly as
+ODAS would report it; ``sim.doa`` turns that into SSL/SST, ``sim.odas_format`` into ODAS's bytes.
+Recognitions: the recognizer's scheduler emits a track's first window 0.5 s after the track appears;
+its outputs are the library clip's cached ones (phantom tracks carry a ``noise`` clip).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from acousticdiffusion.expert.potential import ExpertConfig
+from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.scenes.library import HOP, Library
+from acousticdiffusion.scenes.motion import robot_motion
+from acousticdiffusion.scenes.scene import Scene
+from acousticdiffusion.sim.doa import PHANTOM, SimSource, SimStream, simulate
+from acousticdiffusion.sim.odas_format import separated_hops, ssl_messages, sst_messages
+from acousticdiffusion.sim.params import SimParams
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
+
+RECOGNITION_DELAY_S = 0.5
+DISTRACTOR_INDEX = {"domestic": 0, "laughter": 1, "music": 2, "instrument": 3, "telephone": 4}
+
+
+@dataclasses.dataclass
+class Episode:
+    scene: Scene
+    stream: SimStream
+    ssl_bytes: list[bytes]  # one ODAS message each
+    sst_bytes: list[bytes]
+    separated: list[bytes] | None  # one hop each
+    odom: list[OdomObs]
+    recognitions: list[RecognitionObs]
+    hop_s: float
+    t0: float  # time of the first hop
+
+
+def detectability(params: SimParams, cls: str) -> float:
+    i = DISTRACTOR_INDEX.get(cls)
+    return 1.0 if i is None else params.distractor_detectability[i]
+
+
+def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: ExpertConfig, odas: OdasConfig,
+                     with_audio: bool = False) -> Episode:
+    rng = np.random.default_rng([scene.seed, 1])
+    t_rel, poses = robot_motion(scene, expert, rng)
+    hop_s = params.hop_s
+    n = int(math.floor(scene.duration_s / hop_s)) + 1
+    th = np.arange(n) * hop_s
+    # robot pose per hop (zero-order hold on the 100 Hz motion)
+    idx = np.minimum(np.floor(th / (t_rel[1] - t_rel[0]) + 1e-9).astype(int), len(t_rel) - 1)
+    px, py, pyaw = poses[idx, 0], poses[idx, 1], poses[idx, 2]
+    tx, ty, tz = odas.array_translation
+    ax = px + np.cos(pyaw) * tx - np.sin(pyaw) * ty
+    ay = py + np.sin(pyaw) * tx + np.cos(pyaw) * ty
+    a_yaw = pyaw + odas.array_yaw
+    sources: list[SimSource] = []
+    for s in scene.sources:
+        dx, dy = s.x - ax, s.y - ay
+        az = np.arctan2(dy, dx) - a_yaw
+        az = (az + np.pi) % (2 * np.pi) - np.pi
+        el = np.arctan2(s.height - tz, np.hypot(dx, dy))
+        hops = library.activity[s.cls].shape[1]
+        k = (s.offset_hops + np.arange(n)) % hops
+        active = library.activity[s.cls][s.clip][k]
+        audio = None
+        if with_audio:
+            clip = library.audio[s.cls][s.clip]
+            start = s.offset_hops * HOP
+            audio = (np.resize(np.roll(clip, -start), n * HOP) * s.level).astype(np.float32)
+        sources.append(SimSource(az, el, active, s.level, detectability(params, s.cls), audio))
+    stream = simulate(sources, params, rng, first_timestamp=scene.first_timestamp, n_hops=n)
+    t0 = scene.first_timestamp * hop_s
+    odom = [OdomObs(float(t0 + t), float(p[0]), float(p[1]), float(p[2])) for t, p in zip(t_rel, poses)]
+    recs: list[RecognitionObs] = []
+    for tid in sorted(stream.track_source):
+        src = stream.track_source[tid]
+        hops_alive = np.nonzero((stream.sst_id == tid).any(axis=1))[0]
+        if hops_alive.size == 0:
+            continue
+        birth = float(stream.timestamp[hops_alive[0]]) * hop_s
+        if src == PHANTOM:
+            cls, clip = "noise", tid % library.count("noise")
+        else:
+            cls, clip = scene.sources[src].cls, scene.sources[src].clip
+        r = library.recognition[cls][clip]
+        recs.append(RecognitionObs(birth + RECOGNITION_DELAY_S, tid, r.speech_logit, r.distress_prob, r.latent))
+    recs.sort(key=lambda r: (r.t, r.track_id))
+    return Episode(scene, stream, ssl_messages(stream), sst_messages(stream),
+                   separated_hops(stream) if stream.separated is not None else None, odom, recs, hop_s, t0)

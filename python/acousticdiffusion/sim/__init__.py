@@ -1,0 +1,6 @@
+"""DoA observation simulator that speaks ODAS's wire format (SSL/SST JSON at 125 Hz, separated audio).
+
+``params`` holds the fitted behaviour (``[sim]`` in configs/synth.toml), ``doa`` the hop-by-hop model,
+``odas_format`` the byte-exact ODAS serialization, ``stats`` the statistics shared by the fit and the
+tests, ``fit`` the fit to the real captures (``acousticdiffusion sim-fit``). See docs/simulator.md.
+"""

@@ -1,0 +1,271 @@
+"""Hop-by-hop model of ODAS's SSL potentials and SST tracks (DESIGN.md section 4).
+
+Input: per source and hop, the true direction in the ODAS array frame and whether the source sounds.
+Output: per hop the 4 SSL potentials ``(x, y, z, E)`` and the 4 SST slots ``(id, xyz, activity)``,
+plus which source each track id follows (-1 for a phantom) and, when source audio is given, the
+separated audio per slot. What is modelled, each with a parameter in ``SimParams``:
+
+* SSL: a sounding source yields a potential with probability ``ssl_detect_prob`` (times its class
+  detectability), azimuth noise ``ssl_sigma_deg``; the other potentials are clutter (uniform azimuth,
+  low/high elevation mixture, idle energy); potentials are not sorted.
+* SST: a track is born ``birth_delay`` after its source starts sounding, takes the lowest free slot and
+  the next run-wide id after ``id_jump`` burnt probation ids; its azimuth is an alpha-beta tracker on
+  the source's potentials (so it lags the robot's own rotation and, at activity 0, coasts at the rate
+  it learned), plus a per-track bias and jitter; activity ~1 while the source sounds, 0 otherwise; it
+  lingers at activity 0 for the inactivity limit (1.2-2 s by number of live tracks) and then dies
+  (a later onset gets a new id); spontaneous dropouts; duplicate tracks of a source at a higher
+  elevation; near-vertical phantom tracks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from acousticdiffusion.sim.params import SimParams
+
+F64 = npt.NDArray[np.float64]
+PHANTOM = -1
+
+
+@dataclasses.dataclass(frozen=True)
+class SimSource:
+    """One source over the scene's hops (array frame)."""
+
+    az: F64  # (N,) radians
+    el: F64  # (N,) radians
+    active: npt.NDArray[np.bool_]  # (N,) sounding in this hop
+    level: float = 1.0  # energy factor of its potentials (1 = reference loudness)
+    detectability: float = 1.0  # class factor on ssl_detect_prob (narrowband tones are hard to localize)
+    audio: npt.NDArray[np.float32] | None = None  # (N * hop,) mono, for the separated stream
+
+
+@dataclasses.dataclass
+class SimStream:
+    """What ODAS would send for one scene, as arrays (serialize with ``odas_format``)."""
+
+    timestamp: npt.NDArray[np.int64]  # (N,) ODAS hop index
+    ssl: F64  # (N, P, 4) x, y, z, E
+    sst_id: npt.NDArray[np.int64]  # (N, S) 0 = empty
+    sst_xyz: F64  # (N, S, 3)
+    sst_activity: F64  # (N, S)
+    track_source: dict[int, int]  # track id -> source index, PHANTOM for phantoms
+    duplicates: set[int]  # ids of duplicate tracks
+    separated: npt.NDArray[np.int16] | None  # (N, S, hop) or None
+
+
+def unit(az: F64 | float, el: F64 | float) -> F64:
+    az = np.asarray(az, dtype=np.float64)
+    el = np.asarray(el, dtype=np.float64)
+    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1)
+
+
+def _wrap(a: F64 | float) -> F64:
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclasses.dataclass
+class _Track:
+    tid: int
+    slot: int
+    source: int  # index or PHANTOM
+    est: float  # tracker azimuth (array frame, without bias)
+    vel: float  # rad per hop
+    bias: float
+    el: float  # reported elevation offset (absolute for phantoms)
+    last_active: int  # hop of last activity
+    linger_hops: int
+    duplicate: bool = False
+    death_hop: int = -1  # phantoms: fixed end of activity
+
+
+def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generator, first_timestamp: int = 1,
+             n_hops: int | None = None) -> SimStream:
+    """Simulate ODAS over ``n_hops`` hops (default: the sources' length)."""
+    p = params
+    n = n_hops if n_hops is not None else (sources[0].az.shape[0] if sources else 0)
+    for i, s in enumerate(sources):
+        if s.az.shape != (n,) or s.el.shape != (n,) or s.active.shape != (n,):
+            raise ValueError(f"source {i}: az/el/active must have shape ({n},), got {s.az.shape}, {s.el.shape}, {s.active.shape}")
+    hop_s = p.hop_s
+    S, P = p.slots, p.pots
+    ssl = np.zeros((n, P, 4))
+    sst_id = np.zeros((n, S), dtype=np.int64)
+    sst_xyz = np.zeros((n, S, 3))
+    sst_act = np.zeros((n, S))
+    d2r = math.pi / 180.0
+
+    # --- SSL: detections and clutter -----------------------------------------------------------
+    detected = np.zeros((len(sources), n), dtype=bool)
+    meas = np.zeros((len(sources), n))
+    for i, s in enumerate(sources):
+        pd = min(1.0, p.ssl_detect_prob * s.detectability)
+        detected[i] = s.active & (rng.random(n) < pd)
+        meas[i] = s.az + rng.normal(0.0, p.ssl_sigma_deg * d2r, n)
+    # clutter for every pot, overwritten by detections
+    c_az = rng.uniform(-np.pi, np.pi, (n, P))
+    high = rng.random((n, P)) < p.clutter_high_elev_frac
+    c_el = np.where(high, rng.uniform(50.0, 90.0, (n, P)), rng.uniform(5.0, 50.0, (n, P))) * d2r
+    c_e = np.clip(rng.normal(p.clutter_energy_mean, p.clutter_energy_std, (n, P)), 0.0, 1.0)
+    ssl[:, :, :3] = unit(c_az, c_el)
+    ssl[:, :, 3] = c_e
+    order = np.argsort(rng.random((n, P)), axis=1)  # random pot order per hop
+    for h in np.nonzero(detected.any(axis=0))[0] if sources else []:
+        det = [i for i in range(len(sources)) if detected[i, h]]
+        energies = [float(np.clip(rng.normal(p.ssl_energy_mean, p.ssl_energy_std) * sources[i].level, 0.0, 1.0)) for i in det]
+        keep = np.argsort(energies)[::-1][:P]
+        for rank, k in enumerate(keep):
+            i = det[k]
+            el = sources[i].el[h] + rng.normal(p.ssl_elev_bias_deg, p.ssl_elev_sigma_deg) * d2r
+            el = float(np.clip(el, 0.0, 89.0 * d2r))
+            j = order[h, rank]
+            ssl[h, j, :3] = unit(meas[i, h], el)
+            ssl[h, j, 3] = energies[k]
+    if n:
+        ssl[0] = (0.0, 0.0, 1.0, 0.0)  # ODAS's first message is a dummy
+
+    # --- SST: tracks ----------------------------------------------------------------------------
+    next_id = first_id = 1 + int(rng.integers(0, max(p.id_start_max, 1)))
+    next_id = first_id
+    tracks: dict[int, _Track] = {}
+    track_source: dict[int, int] = {}
+    duplicates: set[int] = set()
+    pending_birth: dict[int, int] = {}  # source -> hop at which its track is born
+    pending_dup: list[tuple[int, int]] = []  # (hop, parent track id)
+    has_track = [False] * len(sources)
+    was_active = [False] * len(sources)
+    phantom_p = p.phantom_rate_per_s * hop_s
+    dropout_p = p.dropout_rate_per_s * hop_s
+
+    def new_id() -> int:
+        nonlocal next_id
+        jump = int(rng.geometric(1.0 / (1.0 + p.id_jump_mean))) - 1 if p.id_jump_mean > 0 else 0
+        tid = next_id + jump
+        next_id = tid + 1
+        return tid
+
+    def free_slot() -> int | None:
+        used = {t.slot for t in tracks.values()}
+        for k in range(S):
+            if k not in used:
+                return k
+        return None
+
+    def linger() -> int:
+        k = min(len(tracks), len(p.inactivity_limit_s)) - 1
+        sec = p.inactivity_limit_s[max(k, 0)] + rng.uniform(-p.linger_jitter_s, p.linger_jitter_s)
+        return max(1, int(round(sec / hop_s)))
+
+    for h in range(1, n):
+        # births
+        for i, s in enumerate(sources):
+            on = bool(s.active[h])
+            if on and not was_active[i] and not has_track[i] and i not in pending_birth:
+                delay = rng.uniform(p.birth_delay_min_s, p.birth_delay_max_s)
+                pending_birth[i] = h + max(1, int(round(delay / hop_s)))
+            was_active[i] = on
+            if pending_birth.get(i) == h:
+                del pending_birth[i]
+                slot = free_slot()
+                if slot is not None and not has_track[i]:
+                    tid = new_id()
+                    tracks[tid] = _Track(tid, slot, i, float(meas[i, h]), 0.0,
+                                         float(rng.normal(0.0, p.track_bias_sigma_deg) * d2r),
+                                         float(rng.normal(p.track_elev_bias_deg, p.track_elev_sigma_deg) * d2r), h, 0)
+                    track_source[tid] = i
+                    has_track[i] = True
+                    if rng.random() < p.duplicate_prob:
+                        delay = rng.uniform(p.duplicate_delay_min_s, p.duplicate_delay_max_s)
+                        pending_dup.append((h + int(round(delay / hop_s)), tid))
+        for due, parent in list(pending_dup):
+            if due == h:
+                pending_dup.remove((due, parent))
+                par = tracks.get(parent)
+                slot = free_slot()
+                if par is not None and slot is not None and sources[par.source].active[h]:
+                    tid = new_id()
+                    tracks[tid] = _Track(tid, slot, par.source, par.est, par.vel,
+                                         par.bias + float(rng.normal(0.0, p.duplicate_az_sigma_deg) * d2r),
+                                         par.el + p.duplicate_elev_offset_deg * d2r, h, 0, duplicate=True)
+                    track_source[tid] = par.source
+                    duplicates.add(tid)
+        if rng.random() < phantom_p:
+            slot = free_slot()
+            if slot is not None:
+                tid = new_id()
+                life = max(1, int(rng.exponential(p.phantom_life_s) / hop_s))
+                tracks[tid] = _Track(tid, slot, PHANTOM, float(rng.uniform(-np.pi, np.pi)), 0.0, 0.0,
+                                     float(rng.uniform(72.0, 89.0) * d2r), h, 0, death_hop=h + life)
+                track_source[tid] = PHANTOM
+        # updates
+        for tid in list(tracks):
+            t = tracks[tid]
+            if t.source == PHANTOM:
+                active = h < t.death_hop
+                az_rep = t.est + rng.normal(0.0, 3.0 * d2r)
+                el_rep = t.el
+                act = 1.0 if active and rng.random() < 0.7 else 0.0
+            else:
+                s = sources[t.source]
+                if detected[t.source, h]:
+                    innov = float(_wrap(meas[t.source, h] - t.est))
+                    t.est = float(_wrap(t.est + p.track_alpha * innov + t.vel))
+                    t.vel += p.track_beta * innov
+                else:
+                    t.est = float(_wrap(t.est + t.vel))
+                    t.vel *= p.coast_decay
+                active = bool(s.active[h])
+                on_frac = p.duplicate_activity_frac if t.duplicate else p.activity_on_frac
+                act = 1.0 if active and rng.random() < on_frac else 0.0
+                az_rep = t.est + t.bias + rng.normal(0.0, p.track_jitter_deg * d2r)
+                el_rep = float(np.clip(s.el[h] + t.el, 0.0, 89.0 * d2r))
+                if active and not t.duplicate and rng.random() < dropout_p:
+                    del tracks[tid]
+                    has_track[t.source] = False
+                    was_active[t.source] = False  # reborn after a birth delay
+                    continue
+            if act > 0.5:
+                t.last_active = h
+                t.linger_hops = 0
+            elif t.linger_hops == 0:
+                t.linger_hops = linger()
+            if act <= 0.5 and h - t.last_active > t.linger_hops:
+                del tracks[tid]
+                if t.source != PHANTOM and not t.duplicate:
+                    has_track[t.source] = False
+                    was_active[t.source] = bool(sources[t.source].active[h])
+                    if was_active[t.source]:
+                        was_active[t.source] = False
+                continue
+            sst_id[h, t.slot] = tid
+            sst_xyz[h, t.slot] = unit(az_rep, el_rep)
+            sst_act[h, t.slot] = act
+    ts = np.arange(first_timestamp, first_timestamp + n, dtype=np.int64)
+    sep = _separated(sources, sst_id, track_source, p) if sources and all(s.audio is not None for s in sources) else None
+    return SimStream(ts, ssl, sst_id, sst_xyz, sst_act, track_source, duplicates, sep)
+
+
+def _separated(sources: list[SimSource], sst_id: npt.NDArray[np.int64], track_source: dict[int, int],
+               p: SimParams) -> npt.NDArray[np.int16]:
+    """Per slot: the tracked source's audio plus leakage of the others; one trailing hop after a track ends."""
+    n, S = sst_id.shape
+    hop = p.hop_size
+    audio = np.stack([np.asarray(s.audio, dtype=np.float64)[: n * hop].reshape(n, hop) for s in sources])  # (K, n, hop)
+    leak = 10.0 ** (p.leakage_db / 20.0)
+    total = audio.sum(axis=0)
+    out = np.zeros((n, S, hop))
+    for h in range(n):
+        for k in range(S):
+            tid = int(sst_id[h, k]) or (int(sst_id[h - 1, k]) if h > 0 else 0)  # last hop after death
+            if tid == 0:
+                continue
+            src = track_source.get(tid, PHANTOM)
+            if src == PHANTOM:
+                out[h, k] = leak * total[h]
+            else:
+                out[h, k] = audio[src, h] + leak * (total[h] - audio[src, h])
+            out[h, k] += p.dc_offset_lsb / 32768.0
+    return np.clip(np.round(out * 32768.0), -32768, 32767).astype(np.int16)
