@@ -8,7 +8,8 @@ separated audio per slot. What is modelled, each with a parameter in ``SimParams
 * SSL: a sounding source yields a potential with probability ``ssl_detect_prob`` (times its class
   detectability), azimuth noise ``ssl_sigma_deg``; the other potentials are clutter (uniform azimuth,
   low/high elevation mixture, idle energy); potentials are not sorted.
-* SST: a track is born ``birth_delay`` after its source starts sounding, takes the lowest free slot and
+* SST: a track is confirmed once its source's potentials pass probation (enough detections in the
+  last hops), takes the lowest free slot and
   the next run-wide id after ``id_jump`` burnt probation ids; its azimuth is an alpha-beta tracker on
   the source's potentials (so it lags the robot's own rotation and, at activity 0, coasts at the rate
   it learned), plus a per-track bias and jitter; activity ~1 while the source sounds, 0 otherwise; it
@@ -80,6 +81,7 @@ class _Track:
     linger_hops: int
     duplicate: bool = False
     death_hop: int = -1  # phantoms: fixed end of activity
+    jitter: float = 0.0  # AR(1) azimuth jitter state
 
 
 def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generator, first_timestamp: int = 1,
@@ -101,8 +103,10 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
     # --- SSL: detections and clutter -----------------------------------------------------------
     detected = np.zeros((len(sources), n), dtype=bool)
     meas = np.zeros((len(sources), n))
+    n_on = np.sum([s.active for s in sources], axis=0) if sources else np.zeros(n)
+    crowd = np.where(n_on >= 2, p.ssl_multi_source_factor, 1.0)
     for i, s in enumerate(sources):
-        pd = min(1.0, p.ssl_detect_prob * s.detectability)
+        pd = np.minimum(1.0, p.ssl_detect_prob * s.detectability * crowd)
         detected[i] = s.active & (rng.random(n) < pd)
         meas[i] = s.az + rng.normal(0.0, p.ssl_sigma_deg * d2r, n)
     # clutter for every pot, overwritten by detections
@@ -128,15 +132,15 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
         ssl[0] = (0.0, 0.0, 1.0, 0.0)  # ODAS's first message is a dummy
 
     # --- SST: tracks ----------------------------------------------------------------------------
-    next_id = first_id = 1 + int(rng.integers(0, max(p.id_start_max, 1)))
-    next_id = first_id
+    next_id = 1 + int(rng.integers(0, max(p.id_start_max, 1)))
     tracks: dict[int, _Track] = {}
     track_source: dict[int, int] = {}
     duplicates: set[int] = set()
-    pending_birth: dict[int, int] = {}  # source -> hop at which its track is born
     pending_dup: list[tuple[int, int]] = []  # (hop, parent track id)
     has_track = [False] * len(sources)
-    was_active = [False] * len(sources)
+    since = [0] * len(sources)  # detections count for probation from this hop on
+    cum = np.concatenate([np.zeros((len(sources), 1), dtype=np.int64), np.cumsum(detected, axis=1)], axis=1)
+    need = max(1, int(math.ceil(p.probation_frac * p.probation_hops)))
     phantom_p = p.phantom_rate_per_s * hop_s
     dropout_p = p.dropout_rate_per_s * hop_s
 
@@ -160,26 +164,25 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
         return max(1, int(round(sec / hop_s)))
 
     for h in range(1, n):
-        # births
+        # births: a source's potentials pass probation
         for i, s in enumerate(sources):
-            on = bool(s.active[h])
-            if on and not was_active[i] and not has_track[i] and i not in pending_birth:
-                delay = rng.uniform(p.birth_delay_min_s, p.birth_delay_max_s)
-                pending_birth[i] = h + max(1, int(round(delay / hop_s)))
-            was_active[i] = on
-            if pending_birth.get(i) == h:
-                del pending_birth[i]
-                slot = free_slot()
-                if slot is not None and not has_track[i]:
-                    tid = new_id()
-                    tracks[tid] = _Track(tid, slot, i, float(meas[i, h]), 0.0,
-                                         float(rng.normal(0.0, p.track_bias_sigma_deg) * d2r),
-                                         float(rng.normal(p.track_elev_bias_deg, p.track_elev_sigma_deg) * d2r), h, 0)
-                    track_source[tid] = i
-                    has_track[i] = True
-                    if rng.random() < p.duplicate_prob:
-                        delay = rng.uniform(p.duplicate_delay_min_s, p.duplicate_delay_max_s)
-                        pending_dup.append((h + int(round(delay / hop_s)), tid))
+            if has_track[i] or not s.active[h]:
+                continue
+            lo = max(h + 1 - p.probation_hops, since[i])
+            if cum[i, h + 1] - cum[i, lo] < need:
+                continue
+            slot = free_slot()
+            if slot is None:
+                continue
+            tid = new_id()
+            tracks[tid] = _Track(tid, slot, i, float(meas[i, h]), 0.0,
+                                 float(rng.normal(0.0, p.track_bias_sigma_deg) * d2r),
+                                 float(rng.normal(p.track_elev_bias_deg, p.track_elev_sigma_deg) * d2r), h, 0)
+            track_source[tid] = i
+            has_track[i] = True
+            if rng.random() < p.duplicate_prob:
+                delay = rng.uniform(p.duplicate_delay_min_s, p.duplicate_delay_max_s)
+                pending_dup.append((h + int(round(delay / hop_s)), tid))
         for due, parent in list(pending_dup):
             if due == h:
                 pending_dup.remove((due, parent))
@@ -220,12 +223,14 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
                 active = bool(s.active[h])
                 on_frac = p.duplicate_activity_frac if t.duplicate else p.activity_on_frac
                 act = 1.0 if active and rng.random() < on_frac else 0.0
-                az_rep = t.est + t.bias + rng.normal(0.0, p.track_jitter_deg * d2r)
+                rho = p.track_jitter_corr
+                t.jitter = rho * t.jitter + math.sqrt(1.0 - rho * rho) * float(rng.normal(0.0, p.track_jitter_deg * d2r))
+                az_rep = t.est + t.bias + t.jitter
                 el_rep = float(np.clip(s.el[h] + t.el, 0.0, 89.0 * d2r))
                 if active and not t.duplicate and rng.random() < dropout_p:
                     del tracks[tid]
                     has_track[t.source] = False
-                    was_active[t.source] = False  # reborn after a birth delay
+                    since[t.source] = h + 1  # reborn after a new probation
                     continue
             if act > 0.5:
                 t.last_active = h
@@ -236,9 +241,7 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
                 del tracks[tid]
                 if t.source != PHANTOM and not t.duplicate:
                     has_track[t.source] = False
-                    was_active[t.source] = bool(sources[t.source].active[h])
-                    if was_active[t.source]:
-                        was_active[t.source] = False
+                    since[t.source] = h + 1
                 continue
             sst_id[h, t.slot] = tid
             sst_xyz[h, t.slot] = unit(az_rep, el_rep)

@@ -20,24 +20,29 @@ class SimParams:
     slots: int = 4
     pots: int = 4
     # --- SSL (potential sources) ---
-    ssl_detect_prob: float = 0.80
+    ssl_detect_prob: float = 0.92
     """Per hop, probability that an active, detectable source yields a potential (fitted)."""
-    ssl_sigma_deg: float = 3.9
+    ssl_multi_source_factor: float = 0.739
+    """Factor on the detection probability in hops where two or more sources sound (they compete for
+    the SRP-PHAT peaks; fitted: per-source detection in caller_vs_speaker / single-source captures)."""
+    ssl_sigma_deg: float = 3.62
     """Azimuth noise of a source's potential (fitted, robust std of top-pot errors)."""
     ssl_elev_bias_deg: float = 0.0
     ssl_elev_sigma_deg: float = 8.0
-    ssl_energy_mean: float = 0.55
-    ssl_energy_std: float = 0.12
+    ssl_energy_mean: float = 0.392
+    ssl_energy_std: float = 0.211
     """Energy of a source's potential at 0 dB relative level (fitted)."""
-    clutter_energy_mean: float = 0.06
-    clutter_energy_std: float = 0.035
+    clutter_energy_mean: float = 0.055
+    clutter_energy_std: float = 0.038
     """Energy of clutter potentials (fitted on hops with no source active)."""
-    clutter_high_elev_frac: float = 0.45
+    clutter_high_elev_frac: float = 0.228
     """Share of clutter potentials drawn at 50-90 deg elevation (the rest 5-50 deg; fitted)."""
     # --- SST (tracks) ---
-    birth_delay_min_s: float = 0.06
-    birth_delay_max_s: float = 0.22
-    """A track appears this long after its source starts sounding (fitted range)."""
+    probation_hops: int = 16
+    probation_frac: float = 0.7
+    """A track is confirmed (appears in SST) once its source produced potentials in at least
+    ``probation_frac`` of the last ``probation_hops`` hops since its previous track died (fitted on the
+    birth delays); a hard-to-localize source (narrowband tone) never gets through probation."""
     id_jump_mean: float = 2.0
     """Mean number of ids burnt by probation candidates before each new track (fitted)."""
     id_start_max: int = 400
@@ -45,32 +50,34 @@ class SimParams:
     inactivity_limit_s: tuple[float, float, float, float] = (1.2, 1.6, 2.0, 2.0)
     """Linger at activity 0 before death, by number of live tracks (ODAS sst.N_inactive = 150/200/250/250 hops)."""
     linger_jitter_s: float = 0.05
-    track_alpha: float = 0.10
-    track_beta: float = 0.004
+    track_alpha: float = 0.01
+    track_beta: float = 5e-05
     """Alpha-beta tracker gains per hop on the array-frame azimuth (fitted on rotating_caller)."""
     coast_decay: float = 1.0
     """Per-hop factor on the learned azimuth rate while coasting (1: ODAS coasts at the rate it learned)."""
-    track_bias_sigma_deg: float = 2.5
+    track_bias_sigma_deg: float = 2.8
     """Per-track constant azimuth bias (fitted: spread of per-track median errors)."""
-    track_jitter_deg: float = 0.6
+    track_jitter_deg: float = 0.75
     """Hop-to-hop azimuth jitter of a track (fitted: within-track std on static captures)."""
-    track_elev_bias_deg: float = 3.4
-    track_elev_sigma_deg: float = 2.5
-    activity_on_frac: float = 0.93
+    track_jitter_corr: float = 0.98
+    """Hop-to-hop correlation of that jitter (ODAS's Kalman output is smooth; prior)."""
+    track_elev_bias_deg: float = 2.42
+    track_elev_sigma_deg: float = 2.4
+    activity_on_frac: float = 0.731
     """Share of a track's hops with its source sounding at which activity reads ~1 (fitted)."""
-    dropout_rate_per_s: float = 0.02
+    dropout_rate_per_s: float = 0.0117
     """Spontaneous track loss per second of activity (not seen in 48 s of captures: prior)."""
     duplicate_prob: float = 0.2
     """Probability that a track spawns a duplicate (fitted: 1 duplicate among 5 true tracks)."""
     duplicate_delay_min_s: float = 1.0
     duplicate_delay_max_s: float = 4.0
-    duplicate_elev_offset_deg: float = 33.0
+    duplicate_elev_offset_deg: float = 32.4
     duplicate_az_sigma_deg: float = 4.5
-    duplicate_activity_frac: float = 0.3
-    phantom_rate_per_s: float = 0.02
+    duplicate_activity_frac: float = 0.208
+    phantom_rate_per_s: float = 0.0144
     """Near-vertical phantom tracks per second (0 in the captures; DESIGN.md says the robot sees them: prior)."""
     phantom_life_s: float = 1.0
-    distractor_detectability: tuple[float, float, float, float, float] = (1.0, 1.0, 0.8, 0.9, 0.35)
+    distractor_detectability: tuple[float, float, float, float, float] = (1.0, 1.0, 0.8, 0.9, 0.167)
     """Factor on ssl_detect_prob for domestic, laughter, music, instrument, telephone (prior: the pure
     dual-tone ring of caller_vs_phone was never tracked; broadband sounds localize like speech)."""
     # --- separated audio ---
@@ -84,14 +91,14 @@ class SimParams:
 
     def __post_init__(self) -> None:
         for name in ("ssl_detect_prob", "activity_on_frac", "duplicate_prob", "clutter_high_elev_frac",
-                     "duplicate_activity_frac", "track_alpha"):
+                     "duplicate_activity_frac", "track_alpha", "probation_frac", "ssl_multi_source_factor", "track_jitter_corr"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"SimParams.{name} = {v!r}: must be in [0, 1]")
         if self.slots < 1 or self.pots < 1:
             raise ValueError(f"SimParams.slots = {self.slots}, pots = {self.pots}: must be >= 1")
-        if self.birth_delay_max_s < self.birth_delay_min_s:
-            raise ValueError(f"SimParams.birth_delay_max_s = {self.birth_delay_max_s} < birth_delay_min_s")
+        if self.probation_hops < 1:
+            raise ValueError(f"SimParams.probation_hops = {self.probation_hops}: must be >= 1")
 
     @property
     def hop_s(self) -> float:
