@@ -84,3 +84,107 @@ def warp_grid(
 def field_config_defaults() -> dict[str, float | int]: ...
 
 # --- odas --------------------------------------------------------------------------------------
+
+# --- planners ----------------------------------------------------------------------------------
+# Costmaps are 2-D uint8 arrays indexed [row, col] = [y, x]: 0..254 traversal cost, 255 lethal.
+# Moving d metres through a cell of cost c costs d * (1 + 2.0 * c / 252) (Nav2 Smac 2D).
+
+class PlannerError(ValueError):
+    """Invalid planner input or configuration; the message names the field and the value."""
+
+class PlannedPath:
+    """A planned path in metres (costmap frame)."""
+
+    @property
+    def found(self) -> bool: ...
+    @property
+    def points(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def length(self) -> float: ...
+    @property
+    def raw_cost(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def nodes(self) -> int: ...
+    @property
+    def elapsed_s(self) -> float: ...
+
+class AStarPlanner:
+    """Optimal 8-connected grid A* (no corner cutting); the path runs through cell centres."""
+
+    def __init__(
+        self,
+        *,
+        resolution: float = 0.1,
+        origin: tuple[float, float] = (0.0, 0.0),
+        heuristic: str = "euclidean",
+    ) -> None: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def heuristic(self) -> str: ...
+    def plan(
+        self, costmap_array: npt.NDArray[np.uint8], start: tuple[float, float], goal: tuple[float, float]
+    ) -> PlannedPath: ...
+
+class RrtStarPlanner:
+    """Seeded RRT* (k-nearest rewiring, goal bias, exact segment checks, shortcut pass).
+
+    None keeps the core default (step_size 1.0, goal_bias 0.05, max_iterations 1500);
+    k_neighbors None uses the RRT* formula; shortcut_iterations -1 is the default (100), None
+    disables shortcutting.
+    """
+
+    def __init__(
+        self,
+        *,
+        resolution: float = 0.1,
+        origin: tuple[float, float] = (0.0, 0.0),
+        step_size: float | None = None,
+        goal_bias: float | None = None,
+        k_neighbors: int | None = None,
+        max_iterations: int | None = None,
+        max_time_s: float | None = None,
+        region_half_side: float | None = None,
+        shortcut_iterations: int | None = -1,
+        seed: int = 0,
+    ) -> None: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def config(self) -> dict[str, float | int | None]: ...
+    def plan(
+        self,
+        costmap_array: npt.NDArray[np.uint8],
+        start: tuple[float, float],
+        goal: tuple[float, float],
+        *,
+        seed: int | None = None,
+    ) -> PlannedPath: ...
+
+def planner_scenario(
+    seed: int,
+    *,
+    size_m: float = 10.0,
+    resolution: float = 0.1,
+    obstacle_fraction: float = 0.18,
+    min_side_m: float = 0.2,
+    max_side_m: float = 1.5,
+    start_goal_distance: float = 9.0,
+    clearance_m: float = 0.2,
+) -> tuple[npt.NDArray[np.uint8], tuple[float, float], tuple[float, float]]: ...
+def costmap_segment_cost(
+    costmap_array: npt.NDArray[np.uint8],
+    a: tuple[float, float],
+    b: tuple[float, float],
+    *,
+    resolution: float = 0.1,
+    origin: tuple[float, float] = (0.0, 0.0),
+) -> float | None: ...

@@ -52,6 +52,9 @@ struct Entry {
     f: f64,
     g: f64,
     idx: u32,
+    /// padded (row, col) of `idx`, carried so expansion needs no division
+    row: u16,
+    col: u16,
 }
 
 impl PartialEq for Entry {
@@ -162,9 +165,9 @@ impl GridAStar {
         }
         let heuristic = self.heuristic;
         // heuristic of the cell at padded (row, col), in cells
-        let h = |row: f64, col: f64| -> f64 {
-            let dy = (row - gr).abs();
-            let dx = (col - gc).abs();
+        let h = |row: i32, col: i32| -> f64 {
+            let dy = (row as f64 - gr).abs();
+            let dx = (col as f64 - gc).abs();
             match heuristic {
                 Heuristic::Euclidean => (dx * dx + dy * dy).sqrt(),
                 Heuristic::Octile => dx.max(dy) + (SQRT2 - 1.0) * dx.min(dy),
@@ -175,18 +178,13 @@ impl GridAStar {
         let pwi = pw as isize;
         // straight: up, down, right, left; diagonals use pairs of them
         // (offset, drow, dcol)
-        let straight: [(isize, f64, f64); 4] = [
-            (pwi, 1.0, 0.0),
-            (-pwi, -1.0, 0.0),
-            (1, 0.0, 1.0),
-            (-1, 0.0, -1.0),
-        ];
+        let straight: [(isize, i32, i32); 4] = [(pwi, 1, 0), (-pwi, -1, 0), (1, 0, 1), (-1, 0, -1)];
         // (offset, drow, dcol, the two straight moves beside it)
-        let diag: [(isize, f64, f64, usize, usize); 4] = [
-            (pwi + 1, 1.0, 1.0, 0, 2),
-            (pwi - 1, 1.0, -1.0, 0, 3),
-            (-pwi + 1, -1.0, 1.0, 1, 2),
-            (-pwi - 1, -1.0, -1.0, 1, 3),
+        let diag: [(isize, i32, i32, usize, usize); 4] = [
+            (pwi + 1, 1, 1, 0, 2),
+            (pwi - 1, 1, -1, 0, 3),
+            (-pwi + 1, -1, 1, 1, 2),
+            (-pwi - 1, -1, -1, 1, 3),
         ];
 
         let pad = &self.pad;
@@ -199,9 +197,11 @@ impl GridAStar {
         parent[s] = s as u32;
         state[s] = seen;
         heap.push(Entry {
-            f: h((sr + 1) as f64, (sc + 1) as f64),
+            f: h((sr + 1) as i32, (sc + 1) as i32),
             g: 0.0,
             idx: s as u32,
+            row: (sr + 1) as u16,
+            col: (sc + 1) as u16,
         });
         let mut expanded = 0usize;
         let mut pushed = 1usize;
@@ -220,6 +220,8 @@ impl GridAStar {
                         f: ng + h($row, $col),
                         g: ng,
                         idx: n as u32,
+                        row: $row as u16,
+                        col: $col as u16,
                     });
                     pushed += 1;
                 }
@@ -238,7 +240,7 @@ impl GridAStar {
                 break;
             }
             let gp = e.g;
-            let (pr, pc) = ((p / pw) as f64, (p % pw) as f64);
+            let (pr, pc) = (e.row as i32, e.col as i32);
             let mut free = [false; 4];
             for (k, &(off, dr, dc)) in straight.iter().enumerate() {
                 let n = (p as isize + off) as usize;

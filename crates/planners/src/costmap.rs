@@ -3,6 +3,9 @@
 
 use crate::PlannerError;
 
+/// Largest number of rows or columns (the A* open list stores padded cell coordinates as u16).
+pub const MAX_SIDE: usize = 65_000;
+
 /// Cost value of an impassable cell.
 pub const LETHAL: u8 = 255;
 
@@ -63,6 +66,13 @@ impl Costmap {
                     expected: "finite (metres)",
                 });
             }
+        }
+        if rows > MAX_SIDE || cols > MAX_SIDE {
+            return Err(PlannerError::BadParameter {
+                name: if rows > MAX_SIDE { "rows" } else { "cols" },
+                value: rows.max(cols) as f64,
+                expected: "at most 65000 cells per side",
+            });
         }
         if u32::try_from(expected).is_err() {
             return Err(PlannerError::BadParameter {

@@ -114,7 +114,7 @@ pub struct RrtStar {
     cost: Vec<f64>,
     first_child: Vec<u32>,
     next_sibling: Vec<u32>,
-    near: Vec<(u32, f64)>,
+    near: Vec<(u32, f64, f64, f64)>,
     stack: Vec<u32>,
 }
 
@@ -274,29 +274,49 @@ impl RrtStar {
                 .query(&q)
                 .nearest_n::<SquaredEuclidean<f64>>(NonZero::new(k).unwrap())
                 .execute();
+            // (node, distance, lower bound cost[j] + distance, segment cost: NaN unchecked, inf blocked)
             self.near.clear();
-            let mut best: Option<(u32, f64)> = None;
+            if near.iter().any(|item| item.distance < 1e-18) {
+                continue; // q duplicates a node
+            }
             for item in &near {
-                if item.distance < 1e-18 {
-                    best = None; // q duplicates a node: skip this sample
-                    self.near.clear();
+                let j = item.item;
+                let d = item.distance.sqrt();
+                self.near.push((j, d, self.cost[j as usize] + d, f64::NAN));
+            }
+            // choose the parent: segment cost >= distance (multipliers >= 1), so scan by the lower
+            // bound and stop once it cannot beat the best found
+            self.near.sort_unstable_by(|a, b| a.2.total_cmp(&b.2));
+            let mut best: Option<(u32, f64)> = None;
+            for e in self.near.iter_mut() {
+                if best.is_some_and(|(_, b)| e.2 >= b) {
                     break;
                 }
-                let j = item.item;
-                if let Some(c) = map.segment_cost(self.pos[j as usize], q) {
-                    self.near.push((j, c));
-                    let total = self.cost[j as usize] + c;
-                    if best.is_none_or(|(_, b)| total < b) {
-                        best = Some((j, total));
-                    }
+                let c = map
+                    .segment_cost(self.pos[e.0 as usize], q)
+                    .unwrap_or(f64::INFINITY);
+                e.3 = c;
+                let total = self.cost[e.0 as usize] + c;
+                if total.is_finite() && best.is_none_or(|(_, b)| total < b) {
+                    best = Some((e.0, total));
                 }
             }
             let Some((par, qcost)) = best else { continue };
             let id = self.add_node(q, par, qcost);
             tree.add(&q, id).expect("kd-tree insert");
+            // rewire: only neighbours whose lower bound through q improves need a segment check
             for i in 0..self.near.len() {
-                let (j, c) = self.near[i];
-                if j != par && qcost + c < self.cost[j as usize] - 1e-12 {
+                let (j, d, _, c) = self.near[i];
+                if j == par || qcost + d >= self.cost[j as usize] - 1e-12 {
+                    continue;
+                }
+                let c = if c.is_nan() {
+                    map.segment_cost(q, self.pos[j as usize])
+                        .unwrap_or(f64::INFINITY)
+                } else {
+                    c
+                };
+                if qcost + c < self.cost[j as usize] - 1e-12 {
                     self.reparent(j, id, qcost + c);
                 }
             }

@@ -13,3 +13,15 @@ create_exception!(
 pub fn field_err(e: bev_field::FieldError) -> PyErr {
     FieldError::new_err(e.to_string())
 }
+
+create_exception!(
+    _core,
+    PlannerError,
+    PyValueError,
+    "Invalid planner input or configuration (planners::PlannerError): empty or mis-shaped costmap, start/goal outside the map, on a lethal cell or not finite, bad parameter; the message names the field and value."
+);
+
+/// Map the planners core's error enum to its Python class; the message names the field and value.
+pub fn planner_err(e: planners::PlannerError) -> PyErr {
+    PlannerError::new_err(e.to_string())
+}

@@ -3,10 +3,12 @@ use pyo3::prelude::*;
 
 mod errors;
 mod field;
+mod planners;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     field::register(m)?;
+    planners::register(m)?;
     Ok(())
 }

@@ -14,6 +14,7 @@ import json
 TARGETS: dict[str, str] = {
     "field": "acousticdiffusion.bench.field",
     "recognizer": "acousticdiffusion.bench.recognizer",
+    "planners": "acousticdiffusion.bench.planners",
 }
 
 
