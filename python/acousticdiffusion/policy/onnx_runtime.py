@@ -1,0 +1,56 @@
+"""The exported policy run by onnxruntime only (no torch): what the robot runtime loads."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from acousticdiffusion.policy.config import PolicyConfig
+from acousticdiffusion.policy.data import Stats
+
+log = logging.getLogger(__name__)
+
+MODEL_FORMAT = "acousticdiffusion-policy-onnx/1"
+ENCODER_FILE, DENOISER_FILE, META_FILE = "encoder.onnx", "denoiser.onnx", "policy.json"
+
+
+class PolicyMismatchError(ValueError):
+    """The model was trained with another recognizer backend or window layout than requested."""
+
+
+class OnnxPolicy:
+    """Encoders + denoiser graphs; implements the ``sampler.Backend`` interface."""
+
+    def __init__(self, folder: str | Path, threads: int = 2, expect: dict | None = None) -> None:
+        import onnxruntime as ort
+
+        folder = Path(folder)
+        meta_path = folder / META_FILE
+        if not meta_path.exists():
+            raise FileNotFoundError(f"no exported policy in {folder} (missing {META_FILE}); run `acousticdiffusion export`")
+        self.meta = json.loads(meta_path.read_text())
+        if self.meta.get("format") != MODEL_FORMAT:
+            raise PolicyMismatchError(f"{meta_path}: format {self.meta.get('format')!r}, expected {MODEL_FORMAT!r}")
+        for key, want in (expect or {}).items():
+            got = self.meta.get(key)
+            if got != want:
+                raise PolicyMismatchError(f"{meta_path}: the policy was trained with {key} = {got!r}, "
+                                          f"but this runtime uses {want!r}")
+        self.cfg = PolicyConfig.from_dict(self.meta["policy"])
+        self.stats = Stats.from_dict(self.meta["stats"])
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        providers = ["CPUExecutionProvider"]
+        self.encoder = ort.InferenceSession(str(folder / ENCODER_FILE), opts, providers=providers)
+        self.denoiser = ort.InferenceSession(str(folder / DENOISER_FILE), opts, providers=providers)
+
+    def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
+        cond, source = self.encoder.run(None, {"bev": bev, "doa": doa, "ego": ego, "latent": latent})
+        return cond, source
+
+    def denoise(self, sample, timestep, cond):  # type: ignore[no-untyped-def]
+        return self.denoiser.run(None, {"sample": sample, "timestep": timestep, "cond": cond})[0]
