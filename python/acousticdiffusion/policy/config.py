@@ -6,20 +6,22 @@ import dataclasses
 from pathlib import Path
 
 from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.windows import layout as L
 
 
 @dataclasses.dataclass(frozen=True)
 class PolicyConfig:
     # --- inputs (must equal the window layout the data was built with) ---
-    bev_channels: int = 6
-    bev_size: int = 64
-    doa_history: int = 10
-    doa_slots: int = 4
-    doa_features: int = 8
-    ego_dim: int = 70
-    latent_dim: int = 128
-    horizon: int = 80
-    action_dim: int = 2
+    bev_channels: int = L.BEV_CHANNELS
+    bev_size: int = L.BEV_SIZE
+    doa_history: int = L.DOA_HISTORY
+    doa_slots: int = L.DOA_SLOTS
+    doa_features: int = L.DOA_FEATURES
+    ego_dim: int = L.EGO_HISTORY * L.EGO_POSE_FEATURES + L.READOUT_SHAPE[0] * L.READOUT_SHAPE[1]
+    """Pose history (flattened) followed by the field readouts (flattened)."""
+    latent_dim: int = L.LATENT_DIM
+    horizon: int = L.TRAJ_STEPS
+    action_dim: int = L.TRAJ_DIMS
     # --- encoders ---
     bev_width: int = 16
     """Channels of the first BEV conv; doubled at each of the 3 stride-2 stages."""

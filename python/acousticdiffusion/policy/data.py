@@ -17,6 +17,26 @@ from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.normalize import RangeNormalizer
 
 INPUT_KEYS = ("bev", "doa", "ego", "latent")
+
+
+def policy_inputs(windows: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Window-layout arrays (docs/windows.md) -> the policy's inputs and targets.
+
+    ``ego`` = flattened pose history followed by the flattened field readouts; the latent is
+    zeroed where ``latent_mask`` is 0.
+    """
+    n = windows["bev"].shape[0]
+    out = {
+        "bev": windows["bev"].astype(np.float32, copy=False),
+        "doa": windows["doa"].astype(np.float32, copy=False),
+        "ego": np.concatenate([windows["ego_pose"].reshape(n, -1), windows["readout"].reshape(n, -1)], axis=1)
+        .astype(np.float32),
+        "latent": (windows["latent"] * windows["latent_mask"].reshape(n, 1)).astype(np.float32),
+    }
+    for key, src in (("traj", "target"), ("source", "source"), ("source_mask", "source_mask")):
+        if src in windows:
+            out[key] = windows[src].astype(np.float32, copy=False)
+    return out
 TARGET_KEYS = ("traj", "source", "source_mask")
 
 

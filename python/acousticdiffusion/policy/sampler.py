@@ -49,14 +49,16 @@ class TorchBackend:
 
         self.net = net.eval()
         self.torch = torch
+        self.device = next(net.parameters()).device
+
+    def _in(self, a):  # type: ignore[no-untyped-def]
+        return self.torch.from_numpy(a).to(self.device)
 
     def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
-        t = self.torch
-        with t.no_grad():
-            cond = self.net.condition(t.from_numpy(bev), t.from_numpy(doa), t.from_numpy(ego), t.from_numpy(latent))
-            return cond.numpy(), self.net.source(cond).numpy()
+        with self.torch.no_grad():
+            cond = self.net.condition(self._in(bev), self._in(doa), self._in(ego), self._in(latent))
+            return cond.cpu().numpy(), self.net.source(cond).cpu().numpy()
 
     def denoise(self, sample, timestep, cond):  # type: ignore[no-untyped-def]
-        t = self.torch
-        with t.no_grad():
-            return self.net.denoise(t.from_numpy(sample), t.from_numpy(timestep), t.from_numpy(cond)).numpy()
+        with self.torch.no_grad():
+            return self.net.denoise(self._in(sample), self._in(timestep), self._in(cond)).cpu().numpy()

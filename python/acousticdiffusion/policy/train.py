@@ -47,6 +47,8 @@ class TrainConfig:
     val_windows: int = 128
     keep_checkpoints: int = 2
     threads: int = 2
+    device: str = "cpu"
+    """'cpu' or a torch device such as 'cuda' or 'cuda:1'."""
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "ckpt_every", "val_every", "val_windows", "keep_checkpoints", "threads"):
@@ -54,6 +56,8 @@ class TrainConfig:
                 raise ValueError(f"train config: `{name}` = {getattr(self, name)} must be > 0")
         if not self.lr > 0:
             raise ValueError(f"train config: `lr` = {self.lr} must be > 0")
+        if not (self.device == "cpu" or self.device.startswith("cuda")):
+            raise ValueError(f"train config: `device` = {self.device!r} must be 'cpu' or 'cuda[:N]'")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> TrainConfig:
@@ -92,20 +96,21 @@ class Distributed:
         return self.rank == 0
 
 
-def to_tensors(arrays: dict[str, np.ndarray], idx: np.ndarray, stats: Stats) -> dict[str, torch.Tensor]:
+def to_tensors(arrays: dict[str, np.ndarray], idx: np.ndarray, stats: Stats,
+               device: str = "cpu") -> dict[str, torch.Tensor]:
     out = {k: torch.from_numpy(np.ascontiguousarray(arrays[k][idx], dtype=np.float32))
            for k in ("bev", "doa", "latent", "source", "source_mask")}
     out["ego"] = torch.from_numpy(stats.normalize_ego(arrays["ego"][idx]))
     out["traj"] = torch.from_numpy(stats.traj.normalize(arrays["traj"][idx]))
-    return out
+    return {k: v.to(device) for k, v in out.items()}
 
 
 def diffusion_loss(net: nn.Module, batch: dict[str, torch.Tensor], cfg: PolicyConfig, sched: Any,
                    gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
     core = net.module if hasattr(net, "module") else net
     x0 = batch["traj"]
-    noise = torch.randn(x0.shape, generator=gen)
-    t = torch.randint(0, cfg.train_timesteps, (x0.shape[0],), generator=gen)
+    noise = torch.randn(x0.shape, generator=gen).to(x0.device)  # drawn on the CPU: same on every device
+    t = torch.randint(0, cfg.train_timesteps, (x0.shape[0],), generator=gen).to(x0.device)
     noisy = sched.add_noise(x0, noise, t)
     cond = core.condition(batch["bev"], batch["doa"], batch["ego"], batch["latent"])
     pred = core.denoise(noisy, t, cond)
@@ -135,8 +140,8 @@ def save_checkpoint(out: Path, step: int, net: PolicyNet, ema: Ema, opt: torch.o
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     meta = {"format": CHECKPOINT_FORMAT, "step": str(step)}
-    save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(tmp / "model.safetensors"), meta)
-    save_file({k: v.contiguous() for k, v in ema.model.state_dict().items()}, str(tmp / "ema.safetensors"), meta)
+    save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(tmp / "model.safetensors"), meta)
+    save_file({k: v.detach().cpu().contiguous() for k, v in ema.model.state_dict().items()}, str(tmp / "ema.safetensors"), meta)
     torch.save({"optimizer": opt.state_dict(), "ema": ema.state_dict(), "step": step}, tmp / "optim.pt")
     state = {"format": CHECKPOINT_FORMAT, "step": step, "policy": cfg.to_dict(), "train": dataclasses.asdict(tcfg),
              "stats": stats.to_dict(), "history": history, **(extra_meta or {})}
@@ -205,6 +210,7 @@ def train(train_arrays: dict[str, np.ndarray], val_arrays: dict[str, np.ndarray]
     stats = Stats.fit(train_arrays)
     torch.manual_seed(tcfg.seed)
     net = PolicyNet(cfg)  # parameters from the seeded generator: identical on every rank
+    net.to(tcfg.device)
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=tcfg.weight_decay)
     ema = Ema(net, power=tcfg.ema_power)
     start, history = 0, []
@@ -219,9 +225,9 @@ def train(train_arrays: dict[str, np.ndarray], val_arrays: dict[str, np.ndarray]
             if state["policy"] != cfg.to_dict():
                 raise ValueError(f"{ckpt}: the checkpoint was trained with another policy config; "
                                  f"resume with the same config or start a new --out")
-            net.load_state_dict(load_file(str(ckpt / "model.safetensors")))
-            ema.model.load_state_dict(load_file(str(ckpt / "ema.safetensors")))
-            blob = torch.load(ckpt / "optim.pt", weights_only=False)
+            net.load_state_dict(load_file(str(ckpt / "model.safetensors"), device=tcfg.device))
+            ema.model.load_state_dict(load_file(str(ckpt / "ema.safetensors"), device=tcfg.device))
+            blob = torch.load(ckpt / "optim.pt", weights_only=False, map_location=tcfg.device)
             opt.load_state_dict(blob["optimizer"])
             ema.load_state_dict(blob["ema"])
             stats = Stats.from_dict(state["stats"])
@@ -248,7 +254,7 @@ def train(train_arrays: dict[str, np.ndarray], val_arrays: dict[str, np.ndarray]
         idx = rng.choice(n, size=per_rank * dist.world, replace=n < per_rank * dist.world)
         idx = idx[dist.rank * per_rank:(dist.rank + 1) * per_rank]
         gen = torch.Generator().manual_seed(int(np.random.default_rng([tcfg.seed, step, dist.rank, 1]).integers(2**62)))
-        loss, parts = diffusion_loss(model, to_tensors(train_arrays, idx, stats), cfg, sched, gen)
+        loss, parts = diffusion_loss(model, to_tensors(train_arrays, idx, stats, tcfg.device), cfg, sched, gen)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -1,0 +1,58 @@
+"""``acousticdiffusion train``: train the policy on a synthesized dataset (resumable, torchrun-able).
+
+Single process:  acousticdiffusion train --data data/train --val data/val --out runs/policy
+Data parallel:   torchrun --nproc_per_node=2 -m acousticdiffusion.cli train ...   (gloo on CPU)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", type=Path, required=True, help="training split folder (acousticdiffusion synth)")
+    parser.add_argument("--val", type=Path, help="validation split folder (periodic metrics)")
+    parser.add_argument("--out", type=Path, required=True, help="run folder: checkpoints/, exported model")
+    parser.add_argument("--config", type=Path, help="TOML with [policy] and [train] tables")
+    parser.add_argument("--steps", type=int, help="override train.steps")
+    parser.add_argument("--batch-size", type=int, help="override train.batch_size")
+    parser.add_argument("--prediction", choices=("epsilon", "sample"), help="override policy.prediction")
+    parser.add_argument("--seed", type=int, help="override train.seed")
+    parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from acousticdiffusion.dataset.shards import load_dataset
+    from acousticdiffusion.policy.config import PolicyConfig
+    from acousticdiffusion.policy.data import policy_inputs
+    from acousticdiffusion.policy.train import TrainConfig, train
+    from acousticdiffusion.policy.validate import sampling_validator
+
+    pcfg = PolicyConfig.from_toml(args.config) if args.config else PolicyConfig()
+    tcfg = TrainConfig.from_toml(args.config) if args.config else TrainConfig()
+    if args.prediction:
+        pcfg = dataclasses.replace(pcfg, prediction=args.prediction)
+    overrides = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("seed", args.seed)) if v is not None}
+    tcfg = dataclasses.replace(tcfg, **overrides)
+    manifest, windows = load_dataset(args.data)
+    train_arrays = policy_inputs(windows)
+    validate, val_arrays = None, None
+    if args.val:
+        _, vwin = load_dataset(args.val)
+        val_arrays = policy_inputs(vwin)
+        validate = sampling_validator(val_arrays, vwin["has_caller"], tcfg.val_windows)
+    meta = {"recognizer_backend": manifest.get("recognizer_backend"), "layout_version": manifest.get("layout_version"),
+            "train_data": {"windows": manifest.get("windows"), "seed": manifest.get("seed"),
+                           "config_hash": manifest.get("config_hash")}}
+    res = train(train_arrays, val_arrays, args.out, pcfg, tcfg, resume=args.resume, validate=validate,
+                extra_meta=meta, progress=not args.no_progress)
+    if res.history:
+        log.info("final: %s", res.history[-1])
+    print(f"trained to step {res.step}; checkpoint {res.checkpoint}")
+    return 0
