@@ -85,6 +85,61 @@ def field_config_defaults() -> dict[str, float | int]: ...
 
 # --- odas --------------------------------------------------------------------------------------
 
+class OdasError(Exception):
+    """ODAS link error: bad config, unreadable capture or socket failure (odas::OdasError)."""
+
+# ``config`` dicts take the keys hop_size, sample_rate, max_message_bytes, extrinsic
+# (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy.
+# Event dicts have a "type" key: "ssl", "sst", "audio", "connected", "disconnected" or "error".
+
+def read_odas_capture(
+    path: str, *, channels: int | None = None, sample_bits: int = 16, config: dict[str, object] | None = None
+) -> dict[str, object]:
+    """{"ssl": dict of arrays | None, "sst": ... | None, "audio": ... | None, "errors": [(file, offset, message)]}."""
+
+def parse_odas(
+    data: bytes, kind: str, *, derive: bool = True, config: dict[str, object] | None = None
+) -> dict[str, object]:
+    """{"messages": dict of arrays, "errors": [(offset, message)]} for kind "ssl" or "sst"."""
+
+class OdasStreamParser:
+    """Incremental parser of one ODAS JSON stream; any chunking gives the same events."""
+
+    def __init__(self, kind: str, *, config: dict[str, object] | None = None) -> None: ...
+    def feed(self, data: bytes) -> list[dict[str, object]]: ...
+    def finish(self) -> list[dict[str, object]]: ...
+    @property
+    def bytes_fed(self) -> int: ...
+    @property
+    def buffered(self) -> int: ...
+
+class OdasListener:
+    """TCP server ODAS connects to; ports None disable a stream, 0 picks a free port."""
+
+    def __init__(
+        self,
+        *,
+        host: str = "127.0.0.1",
+        ssl_port: int | None = 9001,
+        sst_port: int | None = 9000,
+        separated_port: int | None = 10000,
+        postfiltered_port: int | None = 10010,
+        channels: int = 4,
+        sample_bits: int = 16,
+        queue_capacity: int = 8192,
+        join_window: int = 1024,
+        config: dict[str, object] | None = None,
+    ) -> None: ...
+    def port(self, stream: str) -> int | None: ...
+    def next_event(self, timeout: float | None = None) -> dict[str, object] | None: ...
+    def poll(self, max_events: int = 4096) -> list[dict[str, object]]: ...
+    def status(self) -> list[dict[str, object]]: ...
+    def close(self) -> None: ...
+    @property
+    def closed(self) -> bool: ...
+    def __enter__(self) -> OdasListener: ...
+    def __exit__(self, *args: object) -> None: ...
+
 # --- planners ----------------------------------------------------------------------------------
 # Costmaps are 2-D uint8 arrays indexed [row, col] = [y, x]: 0..254 traversal cost, 255 lethal.
 # Moving d metres through a cell of cost c costs d * (1 + 2.0 * c / 252) (Nav2 Smac 2D).

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("acousticdiffusion.demo", "run the end-to-end demo and write a report with plots"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
     "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
+    "odas-emulate": ("acousticdiffusion.odas.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
 }
 
 

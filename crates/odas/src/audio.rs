@@ -25,7 +25,11 @@ impl SampleFormat {
         match bits {
             16 => Ok(SampleFormat::S16Le),
             32 => Ok(SampleFormat::S32Le),
-            _ => Err(OdasError::Config { field: "sample_bits", value: bits.to_string(), reason: "must be 16 or 32" }),
+            _ => Err(OdasError::Config {
+                field: "sample_bits",
+                value: bits.to_string(),
+                reason: "must be 16 or 32",
+            }),
         }
     }
 }
@@ -66,12 +70,27 @@ pub struct AudioDemux {
 impl AudioDemux {
     pub fn new(channels: usize, hop_size: usize, format: SampleFormat) -> Result<Self> {
         if channels == 0 || channels > 1024 {
-            return Err(OdasError::Config { field: "channels", value: channels.to_string(), reason: "must be 1..=1024" });
+            return Err(OdasError::Config {
+                field: "channels",
+                value: channels.to_string(),
+                reason: "must be 1..=1024",
+            });
         }
         if hop_size == 0 || hop_size > 1 << 16 {
-            return Err(OdasError::Config { field: "hop_size", value: hop_size.to_string(), reason: "must be 1..=65536" });
+            return Err(OdasError::Config {
+                field: "hop_size",
+                value: hop_size.to_string(),
+                reason: "must be 1..=65536",
+            });
         }
-        Ok(AudioDemux { channels, hop_size, format, pending: Vec::new(), next_hop: 0, bytes: 0 })
+        Ok(AudioDemux {
+            channels,
+            hop_size,
+            format,
+            pending: Vec::new(),
+            next_hop: 0,
+            bytes: 0,
+        })
     }
 
     /// Bytes in one hop (all channels).
@@ -112,7 +131,11 @@ impl AudioDemux {
         self.pending.clear();
         (left > 0).then(|| OdasError::Audio {
             offset: self.bytes - left as u64,
-            reason: format!("stream ended inside hop {} ({left} of {} bytes)", self.next_hop, self.hop_bytes()),
+            reason: format!(
+                "stream ended inside hop {} ({left} of {} bytes)",
+                self.next_hop,
+                self.hop_bytes()
+            ),
         })
     }
 
@@ -138,7 +161,12 @@ impl AudioDemux {
                 }
             }
         }
-        let hop = AudioHop { hop_index: self.next_hop, channels: c, hop_size: n, samples };
+        let hop = AudioHop {
+            hop_index: self.next_hop,
+            channels: c,
+            hop_size: n,
+            samples,
+        };
         self.next_hop += 1;
         hop
     }
@@ -175,18 +203,26 @@ pub struct TrackJoiner {
 
 impl TrackJoiner {
     pub fn new(window: usize) -> Self {
-        TrackJoiner { window: window.max(1), ids: BTreeMap::new(), latest_sst: None, pending: VecDeque::new() }
+        TrackJoiner {
+            window: window.max(1),
+            ids: BTreeMap::new(),
+            latest_sst: None,
+            pending: VecDeque::new(),
+        }
     }
 
-    /// Forget the SST side (a new SST connection: timestamps restart).
+    /// Forget the SST side (done by `push_sst` when timestamps go back, as after an ODAS restart).
     pub fn reset_sst(&mut self) {
         self.ids.clear();
         self.latest_sst = None;
     }
 
-
     /// Records the slot ids of one SST message and releases the audio it completes.
     pub fn push_sst(&mut self, timestamp: u64, ids: Vec<u64>, out: &mut Vec<TrackAudio>) {
+        if self.latest_sst.is_some_and(|l| timestamp <= l) {
+            // Timestamps went back: ODAS restarted, the stored ids belong to the previous run.
+            self.reset_sst();
+        }
         self.ids.insert(timestamp, ids);
         while self.ids.len() > (8 * self.window).max(8192) {
             self.ids.pop_first();
@@ -213,9 +249,15 @@ impl TrackJoiner {
         }
     }
 
+    /// How many hops of connection `conn` are waiting for their SST message.
+    pub fn pending_from(&self, conn: u64) -> usize {
+        self.pending.iter().filter(|(c, _)| *c == conn).count()
+    }
+
     /// Releases the waiting hops of connection `conn` (it ended), matched where possible.
     pub fn flush_from(&mut self, conn: u64, out: &mut Vec<TrackAudio>) {
-        let (mine, rest): (VecDeque<_>, VecDeque<_>) = self.pending.drain(..).partition(|(c, _)| *c == conn);
+        let (mine, rest): (VecDeque<_>, VecDeque<_>) =
+            self.pending.drain(..).partition(|(c, _)| *c == conn);
         self.pending = rest;
         for (_, hop) in mine {
             let track_ids = self.ids.get(&hop.timestamp()).cloned();
@@ -231,11 +273,16 @@ impl TrackJoiner {
             // older than every stored SST message waits too: after an ODAS restart the SST side may
             // not have started over yet.
             let first = self.ids.first_key_value().map(|(k, _)| *k);
-            if ids.is_none() && (self.latest_sst.map_or(true, |l| ts > l) || first.map_or(true, |f| ts < f)) {
+            if ids.is_none()
+                && (self.latest_sst.map_or(true, |l| ts > l) || first.map_or(true, |f| ts < f))
+            {
                 break;
             }
             let (_, hop) = self.pending.pop_front().unwrap();
-            out.push(TrackAudio { hop, track_ids: ids });
+            out.push(TrackAudio {
+                hop,
+                track_ids: ids,
+            });
         }
     }
 

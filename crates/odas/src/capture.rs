@@ -54,7 +54,11 @@ pub struct CaptureOptions {
 
 impl Default for CaptureOptions {
     fn default() -> Self {
-        CaptureOptions { config: OdasConfig::default(), channels: None, format: SampleFormat::S16Le }
+        CaptureOptions {
+            config: OdasConfig::default(),
+            channels: None,
+            format: SampleFormat::S16Le,
+        }
     }
 }
 
@@ -78,12 +82,18 @@ pub fn read_capture(dir: impl AsRef<Path>, opts: &CaptureOptions) -> Result<Capt
     if ssl_bytes.is_none() && sst_bytes.is_none() && raw.is_none() {
         return Err(OdasError::io(
             format!("reading capture {}", dir.display()),
-            std::io::Error::new(std::io::ErrorKind::NotFound, "no ssl.json, sst.json or separated.raw"),
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "no ssl.json, sst.json or separated.raw",
+            ),
         ));
     }
     let mut cap = Capture::default();
     let cap_bytes = opts.config.max_message_bytes;
-    for (file, kind, bytes) in [("ssl.json", StreamKind::Ssl, &ssl_bytes), ("sst.json", StreamKind::Sst, &sst_bytes)] {
+    for (file, kind, bytes) in [
+        ("ssl.json", StreamKind::Ssl, &ssl_bytes),
+        ("sst.json", StreamKind::Sst, &sst_bytes),
+    ] {
         let Some(bytes) = bytes else { continue };
         for ev in parse_all(kind, cap_bytes, bytes) {
             match ev {
@@ -94,7 +104,10 @@ pub fn read_capture(dir: impl AsRef<Path>, opts: &CaptureOptions) -> Result<Capt
         }
     }
     if let Some(raw) = raw {
-        let channels = match opts.channels.or_else(|| cap.sst.first().map(|m| m.slots.len())) {
+        let channels = match opts
+            .channels
+            .or_else(|| cap.sst.first().map(|m| m.slots.len()))
+        {
             Some(c) => c,
             None => {
                 return Err(OdasError::Config {
@@ -109,17 +122,27 @@ pub fn read_capture(dir: impl AsRef<Path>, opts: &CaptureOptions) -> Result<Capt
         let mut hops: Vec<AudioHop> = Vec::with_capacity(raw.len() / demux.hop_bytes() + 1);
         demux.feed(&raw, &mut hops);
         if let Some(error) = demux.finish() {
-            cap.errors.push(CaptureError { file: "separated.raw", error });
+            cap.errors.push(CaptureError {
+                file: "separated.raw",
+                error,
+            });
         }
         let by_ts: HashMap<u64, &SstMessage> = cap.sst.iter().map(|m| (m.timestamp, m)).collect();
-        let mut audio = CaptureAudio { channels, hop_size, hops: hops.len(), ..Default::default() };
+        let mut audio = CaptureAudio {
+            channels,
+            hop_size,
+            hops: hops.len(),
+            ..Default::default()
+        };
         audio.samples.reserve(hops.len() * channels * hop_size);
         audio.track_ids.reserve(hops.len() * channels);
         for hop in &hops {
             audio.samples.extend_from_slice(&hop.samples);
             let msg = by_ts.get(&hop.timestamp());
             for ch in 0..channels {
-                audio.track_ids.push(msg.and_then(|m| m.slots.get(ch)).map_or(0, |s| s.id));
+                audio
+                    .track_ids
+                    .push(msg.and_then(|m| m.slots.get(ch)).map_or(0, |s| s.id));
             }
         }
         cap.audio = Some(audio);

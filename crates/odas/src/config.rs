@@ -16,11 +16,21 @@ pub struct Extrinsic {
 
 impl Extrinsic {
     /// The identity transform (array frame = base frame).
-    pub const IDENTITY: Extrinsic = Extrinsic { translation: [0.0; 3], roll: 0.0, pitch: 0.0, yaw: 0.0 };
+    pub const IDENTITY: Extrinsic = Extrinsic {
+        translation: [0.0; 3],
+        roll: 0.0,
+        pitch: 0.0,
+        yaw: 0.0,
+    };
 
     /// The paper's robot: array centre 0.25 m behind and 0.30 m above `base_link`, yaw 180 deg.
     pub fn paper_robot() -> Self {
-        Extrinsic { translation: [-0.25, 0.0, 0.30], roll: 0.0, pitch: 0.0, yaw: std::f64::consts::PI }
+        Extrinsic {
+            translation: [-0.25, 0.0, 0.30],
+            roll: 0.0,
+            pitch: 0.0,
+            yaw: std::f64::consts::PI,
+        }
     }
 
     /// Row-major rotation matrix array -> base.
@@ -79,28 +89,52 @@ impl OdasConfig {
     /// Checks every field; the error names the field and the bad value.
     pub fn validate(&self) -> Result<()> {
         fn bad(field: &'static str, value: impl ToString, reason: &'static str) -> Result<()> {
-            Err(OdasError::Config { field, value: value.to_string(), reason })
+            Err(OdasError::Config {
+                field,
+                value: value.to_string(),
+                reason,
+            })
         }
         if self.hop_size == 0 {
             return bad("hop_size", self.hop_size, "must be positive");
         }
         if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
-            return bad("sample_rate", self.sample_rate, "must be positive and finite");
+            return bad(
+                "sample_rate",
+                self.sample_rate,
+                "must be positive and finite",
+            );
         }
         if self.max_message_bytes < 64 {
-            return bad("max_message_bytes", self.max_message_bytes, "must be at least 64");
+            return bad(
+                "max_message_bytes",
+                self.max_message_bytes,
+                "must be at least 64",
+            );
         }
         let e = &self.extrinsic;
-        for (field, v) in [("extrinsic.roll", e.roll), ("extrinsic.pitch", e.pitch), ("extrinsic.yaw", e.yaw)] {
+        for (field, v) in [
+            ("extrinsic.roll", e.roll),
+            ("extrinsic.pitch", e.pitch),
+            ("extrinsic.yaw", e.yaw),
+        ] {
             if !v.is_finite() {
                 return bad(field, v, "must be finite");
             }
         }
         if e.translation.iter().any(|v| !v.is_finite()) {
-            return bad("extrinsic.translation", format!("{:?}", e.translation), "must be finite");
+            return bad(
+                "extrinsic.translation",
+                format!("{:?}", e.translation),
+                "must be finite",
+            );
         }
         if !(self.near_vertical_elevation.is_finite()) {
-            return bad("near_vertical_elevation", self.near_vertical_elevation, "must be finite");
+            return bad(
+                "near_vertical_elevation",
+                self.near_vertical_elevation,
+                "must be finite",
+            );
         }
         if !self.min_activity.is_finite() {
             return bad("min_activity", self.min_activity, "must be finite");
@@ -124,18 +158,45 @@ mod tests {
     #[test]
     fn validate_names_the_bad_field_and_value() {
         assert!(OdasConfig::default().validate().is_ok());
-        let e = OdasConfig { sample_rate: -1.0, ..Default::default() }.validate().unwrap_err().to_string();
+        let e = OdasConfig {
+            sample_rate: -1.0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("sample_rate = -1"), "{e}");
-        let e = OdasConfig { hop_size: 0, ..Default::default() }.validate().unwrap_err().to_string();
+        let e = OdasConfig {
+            hop_size: 0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("hop_size = 0"), "{e}");
-        let bad = Extrinsic { yaw: f64::NAN, ..Extrinsic::paper_robot() };
-        let e = OdasConfig { extrinsic: bad, ..Default::default() }.validate().unwrap_err().to_string();
+        let bad = Extrinsic {
+            yaw: f64::NAN,
+            ..Extrinsic::paper_robot()
+        };
+        let e = OdasConfig {
+            extrinsic: bad,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("extrinsic.yaw = NaN"), "{e}");
     }
 
     #[test]
     fn rotation_is_orthonormal() {
-        let r = Extrinsic { roll: 0.3, pitch: -0.7, yaw: 2.0, translation: [0.0; 3] }.rotation();
+        let r = Extrinsic {
+            roll: 0.3,
+            pitch: -0.7,
+            yaw: 2.0,
+            translation: [0.0; 3],
+        }
+        .rotation();
         for i in 0..3 {
             for j in 0..3 {
                 let dot: f64 = (0..3).map(|k| r[i][k] * r[j][k]).sum();

@@ -8,10 +8,14 @@ pub enum OdasError {
     #[error("malformed message at byte {offset}: {reason}")]
     Parse { offset: u64, reason: String },
     /// A message that grew past the configured cap without closing.
-    #[error("message starting at byte {offset} exceeds the {cap}-byte cap; skipped to the next message")]
+    #[error(
+        "message starting at byte {offset} exceeds the {cap}-byte cap; skipped to the next message"
+    )]
     MessageTooLarge { offset: u64, cap: usize },
     /// Bytes that are not part of any message.
-    #[error("unexpected byte 0x{byte:02x} between messages at byte {offset}; skipped to the next '{{'")]
+    #[error(
+        "unexpected byte 0x{byte:02x} between messages at byte {offset}; skipped to the next '{{'"
+    )]
     Garbage { offset: u64, byte: u8 },
     /// The stream ended inside a message.
     #[error("stream ended inside the message starting at byte {offset} ({len} bytes buffered)")]
@@ -21,7 +25,11 @@ pub enum OdasError {
     Audio { offset: u64, reason: String },
     /// An invalid configuration value.
     #[error("invalid config {field} = {value}: {reason}")]
-    Config { field: &'static str, value: String, reason: &'static str },
+    Config {
+        field: &'static str,
+        value: String,
+        reason: &'static str,
+    },
     /// A file or socket error, with what was being done.
     #[error("{context}: {source}")]
     Io {
@@ -33,7 +41,10 @@ pub enum OdasError {
 
 impl OdasError {
     pub(crate) fn io(context: impl Into<String>, source: std::io::Error) -> Self {
-        OdasError::Io { context: context.into(), source }
+        OdasError::Io {
+            context: context.into(),
+            source,
+        }
     }
 
     /// The stream byte offset this error refers to, where it has one.

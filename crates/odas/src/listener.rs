@@ -27,7 +27,12 @@ pub enum Stream {
 }
 
 impl Stream {
-    pub const ALL: [Stream; 4] = [Stream::Ssl, Stream::Sst, Stream::Separated, Stream::Postfiltered];
+    pub const ALL: [Stream; 4] = [
+        Stream::Ssl,
+        Stream::Sst,
+        Stream::Separated,
+        Stream::Postfiltered,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -97,13 +102,28 @@ pub enum LinkEvent {
     Ssl(SslMessage),
     Sst(SstMessage),
     /// One hop of separated or postfiltered audio with the track id of each channel.
-    Audio { stream: Stream, audio: TrackAudio },
+    Audio {
+        stream: Stream,
+        audio: TrackAudio,
+    },
     /// ODAS connected (connection numbers count up per stream from 1).
-    Connected { stream: Stream, connection: u64, peer: String },
+    Connected {
+        stream: Stream,
+        connection: u64,
+        peer: String,
+    },
     /// A connection ended (peer closed, error, or replaced by a newer one).
-    Disconnected { stream: Stream, connection: u64, reason: String },
+    Disconnected {
+        stream: Stream,
+        connection: u64,
+        reason: String,
+    },
     /// A malformed message or partial hop; the stream goes on.
-    Error { stream: Stream, connection: u64, error: OdasError },
+    Error {
+        stream: Stream,
+        connection: u64,
+        error: OdasError,
+    },
 }
 
 /// Connection state of one stream.
@@ -124,7 +144,9 @@ pub struct StreamStatus {
 struct Shared {
     cfg: ListenerConfig,
     shutdown: AtomicBool,
+    latest: [AtomicU64; 4],
     current: [AtomicU64; 4],
+    active: [AtomicBool; 4],
     status: Mutex<Vec<StreamStatus>>,
     joiners: [Mutex<TrackJoiner>; 2],
     threads: Mutex<Vec<JoinHandle<()>>>,
@@ -147,16 +169,25 @@ impl Listener {
         // Validate the audio layout up front (the readers create their demuxers later).
         AudioDemux::new(cfg.channels, cfg.odas.hop_size as usize, cfg.format)?;
         if cfg.queue_capacity == 0 {
-            return Err(OdasError::Config { field: "queue_capacity", value: "0".into(), reason: "must be positive" });
+            return Err(OdasError::Config {
+                field: "queue_capacity",
+                value: "0".into(),
+                reason: "must be positive",
+            });
         }
         let mut bound = Vec::new();
         let mut ports = [None; 4];
         for s in Stream::ALL {
             let Some(port) = cfg.port(s) else { continue };
             let addr = resolve(&cfg.host, port)?;
-            let l = TcpListener::bind(addr).map_err(|e| OdasError::io(format!("binding the {} port {addr}", s.name()), e))?;
-            l.set_nonblocking(true).map_err(|e| OdasError::io("set_nonblocking", e))?;
-            let port = l.local_addr().map_err(|e| OdasError::io("local_addr", e))?.port();
+            let l = TcpListener::bind(addr)
+                .map_err(|e| OdasError::io(format!("binding the {} port {addr}", s.name()), e))?;
+            l.set_nonblocking(true)
+                .map_err(|e| OdasError::io("set_nonblocking", e))?;
+            let port = l
+                .local_addr()
+                .map_err(|e| OdasError::io("local_addr", e))?
+                .port();
             ports[s.index()] = Some(port);
             bound.push((s, l));
         }
@@ -178,9 +209,14 @@ impl Listener {
         let shared = Arc::new(Shared {
             cfg,
             shutdown: AtomicBool::new(false),
+            latest: Default::default(),
             current: Default::default(),
+            active: Default::default(),
             status: Mutex::new(status),
-            joiners: [Mutex::new(TrackJoiner::new(window)), Mutex::new(TrackJoiner::new(window))],
+            joiners: [
+                Mutex::new(TrackJoiner::new(window)),
+                Mutex::new(TrackJoiner::new(window)),
+            ],
             threads: Mutex::new(Vec::new()),
         });
         for (s, l) in bound {
@@ -192,7 +228,11 @@ impl Listener {
                 .map_err(|e| OdasError::io("spawning a listener thread", e))?;
             shared.threads.lock().unwrap().push(h);
         }
-        Ok(Listener { shared, rx: Mutex::new(Some(rx)), ports })
+        Ok(Listener {
+            shared,
+            rx: Mutex::new(Some(rx)),
+            ports,
+        })
     }
 
     /// The bound port of a stream (useful with port 0), `None` if disabled.
@@ -247,7 +287,11 @@ fn resolve(host: &str, port: u16) -> Result<SocketAddr> {
         .to_socket_addrs()
         .map_err(|e| OdasError::io(format!("resolving host {host:?}"), e))?
         .next()
-        .ok_or_else(|| OdasError::Config { field: "host", value: host.into(), reason: "resolves to no address" })
+        .ok_or_else(|| OdasError::Config {
+            field: "host",
+            value: host.into(),
+            reason: "resolves to no address",
+        })
 }
 
 fn send(tx: &SyncSender<LinkEvent>, shared: &Shared, ev: LinkEvent) -> bool {
@@ -267,6 +311,15 @@ fn send(tx: &SyncSender<LinkEvent>, shared: &Shared, ev: LinkEvent) -> bool {
     }
 }
 
+// Connection hand-over. `latest[i]` is the newest accepted connection of stream i, `current[i]` the
+// one whose bytes are parsed, `active[i]` whether current's reader is parsing. A new connection
+// waits (unread: TCP holds its bytes) until the old reader yields: at the old connection's end, when
+// it has been idle for a read timeout, or `HANDOVER` after the new one arrived. So the messages an
+// old ODAS sent before it died are all parsed, in order, before the new ones, and a zombie
+// connection cannot hold the stream. A yielded connection is drained unparsed until its peer closes.
+
+const HANDOVER: Duration = Duration::from_secs(1);
+
 fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: SyncSender<LinkEvent>) {
     let idx = stream.index();
     while !shared.shutdown.load(Ordering::SeqCst) {
@@ -275,30 +328,31 @@ fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: SyncSend
                 let _ = sock.set_nonblocking(false);
                 let _ = sock.set_read_timeout(Some(READ_TIMEOUT));
                 let _ = sock.set_nodelay(true);
-                let old = shared.current[idx].load(Ordering::SeqCst);
-                let conn = old + 1;
-                let was_connected = {
+                let conn = shared.latest[idx].fetch_add(1, Ordering::SeqCst) + 1;
+                {
                     let mut st = shared.status.lock().unwrap();
                     let s = &mut st[idx];
-                    let was = s.connected;
                     s.connected = true;
                     s.peer = Some(peer.to_string());
                     s.connections = conn;
-                    was
-                };
-                // ODAS restarted: timestamps and hop indices start over on the new connection.
-                match stream {
-                    Stream::Sst => shared.joiners.iter().for_each(|j| j.lock().unwrap().reset_sst()),
-                    // Audio hops waiting from the old connection are released when it ends.
-                    Stream::Ssl | Stream::Separated | Stream::Postfiltered => {}
                 }
-                shared.current[idx].store(conn, Ordering::SeqCst);
-                if was_connected
-                    && !send(&tx, &shared, LinkEvent::Disconnected { stream, connection: old, reason: format!("replaced by connection {conn}") })
+                // Nobody parsing: this connection takes the stream now (claimed here, before its
+                // reader thread runs, so that a quick next connection cannot skip it).
+                if shared.active[idx]
+                    .compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst)
+                    .is_ok()
                 {
-                    return;
+                    shared.current[idx].store(conn, Ordering::SeqCst);
                 }
-                if !send(&tx, &shared, LinkEvent::Connected { stream, connection: conn, peer: peer.to_string() }) {
+                if !send(
+                    &tx,
+                    &shared,
+                    LinkEvent::Connected {
+                        stream,
+                        connection: conn,
+                        peer: peer.to_string(),
+                    },
+                ) {
                     return;
                 }
                 let sh = shared.clone();
@@ -310,9 +364,20 @@ fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: SyncSend
                     shared.threads.lock().unwrap().push(h);
                 }
             }
-            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => std::thread::sleep(POLL),
+            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => {
+                std::thread::sleep(POLL)
+            }
             Err(_) => std::thread::sleep(POLL),
         }
+    }
+}
+
+/// The joiner of an audio stream.
+fn joiner_index(stream: Stream) -> Option<usize> {
+    match stream {
+        Stream::Separated => Some(0),
+        Stream::Postfiltered => Some(1),
+        Stream::Ssl | Stream::Sst => None,
     }
 }
 
@@ -321,50 +386,175 @@ enum Decoder {
     Audio(AudioDemux),
 }
 
-fn read_loop(shared: Arc<Shared>, stream: Stream, conn: u64, mut sock: TcpStream, tx: SyncSender<LinkEvent>) {
+/// Gives the stream to the newest connection (called by the reader of `conn` when it stops parsing).
+fn hand_over(shared: &Shared, idx: usize, conn: u64) {
+    let latest = shared.latest[idx].load(Ordering::SeqCst);
+    if latest > conn {
+        // The newest connection is waiting: it takes the stream (still marked active).
+        let _ =
+            shared.current[idx].compare_exchange(conn, latest, Ordering::SeqCst, Ordering::SeqCst);
+    } else {
+        shared.active[idx].store(false, Ordering::SeqCst);
+        // A connection accepted between the load and the store saw `active` still set: give it the
+        // stream now.
+        let latest = shared.latest[idx].load(Ordering::SeqCst);
+        if latest > conn
+            && shared.active[idx]
+                .compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst)
+                .is_ok()
+        {
+            shared.current[idx].store(latest, Ordering::SeqCst);
+        }
+    }
+}
+
+fn read_loop(
+    shared: Arc<Shared>,
+    stream: Stream,
+    conn: u64,
+    mut sock: TcpStream,
+    tx: SyncSender<LinkEvent>,
+) {
     let idx = stream.index();
     let cfg = &shared.cfg;
-    let mut dec = match stream {
-        Stream::Ssl => Decoder::Json(StreamParser::with_cap(StreamKind::Ssl, cfg.odas.max_message_bytes)),
-        Stream::Sst => Decoder::Json(StreamParser::with_cap(StreamKind::Sst, cfg.odas.max_message_bytes)),
-        Stream::Separated | Stream::Postfiltered => {
-            Decoder::Audio(AudioDemux::new(cfg.channels, cfg.odas.hop_size as usize, cfg.format).expect("validated at start"))
-        }
-    };
     let mut buf = vec![0u8; 64 * 1024];
-    let is_current = || shared.current[idx].load(Ordering::SeqCst) == conn;
-    let reason = loop {
+    // Wait for our turn; a newer connection may skip us (then we only drain).
+    let parse = loop {
         if shared.shutdown.load(Ordering::SeqCst) {
             return;
         }
-        match sock.read(&mut buf) {
-            Ok(0) => break "peer closed the connection".to_string(),
-            Ok(n) => {
-                if !is_current() {
-                    continue; // superseded: drain without parsing until the peer closes
-                }
-                if !decode(&shared, &tx, stream, conn, &mut dec, &buf[..n], false) {
-                    return;
-                }
-            }
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted) => {}
-            Err(e) => break format!("read error: {e}"),
+        let cur = shared.current[idx].load(Ordering::SeqCst);
+        if cur == conn {
+            break true;
         }
+        if cur > conn {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
     };
-    if !is_current() {
-        return; // its Disconnected was reported when it was replaced
+    if parse {
+        // (After an ODAS restart, SST timestamps start over; the joiner notices that by itself.)
+        let mut dec = match stream {
+            Stream::Ssl => Decoder::Json(StreamParser::with_cap(
+                StreamKind::Ssl,
+                cfg.odas.max_message_bytes,
+            )),
+            Stream::Sst => Decoder::Json(StreamParser::with_cap(
+                StreamKind::Sst,
+                cfg.odas.max_message_bytes,
+            )),
+            Stream::Separated | Stream::Postfiltered => Decoder::Audio(
+                AudioDemux::new(cfg.channels, cfg.odas.hop_size as usize, cfg.format)
+                    .expect("validated at start"),
+            ),
+        };
+        let mut newer_since: Option<std::time::Instant> = None;
+        let (reason, eof) = loop {
+            if shared.shutdown.load(Ordering::SeqCst) {
+                return;
+            }
+            let newer = shared.latest[idx].load(Ordering::SeqCst) > conn;
+            if newer
+                && newer_since
+                    .get_or_insert_with(std::time::Instant::now)
+                    .elapsed()
+                    >= HANDOVER
+            {
+                break (
+                    format!(
+                        "replaced by connection {}",
+                        shared.latest[idx].load(Ordering::SeqCst)
+                    ),
+                    false,
+                );
+            }
+            match sock.read(&mut buf) {
+                Ok(0) => break ("peer closed the connection".to_string(), true),
+                Ok(n) => {
+                    if !decode(&shared, &tx, stream, conn, &mut dec, &buf[..n], false) {
+                        return;
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                    ) =>
+                {
+                    if newer {
+                        break (
+                            format!(
+                                "replaced by connection {}",
+                                shared.latest[idx].load(Ordering::SeqCst)
+                            ),
+                            false,
+                        );
+                    }
+                }
+                Err(e) => break (format!("read error: {e}"), true),
+            }
+        };
+        if let Some(j) = joiner_index(stream) {
+            // Audio can end before the SST messages of its last hops arrive on the other socket:
+            // give them a moment before releasing those hops unmatched.
+            let t0 = std::time::Instant::now();
+            while shared.joiners[j].lock().unwrap().pending_from(conn) > 0
+                && t0.elapsed() < HANDOVER
+                && !shared.shutdown.load(Ordering::SeqCst)
+            {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        if !decode(&shared, &tx, stream, conn, &mut dec, &[], true) {
+            return;
+        }
+        let newest = shared.latest[idx].load(Ordering::SeqCst) == conn;
+        if newest {
+            shared.status.lock().unwrap()[idx].connected = false;
+        }
+        if !send(
+            &tx,
+            &shared,
+            LinkEvent::Disconnected {
+                stream,
+                connection: conn,
+                reason,
+            },
+        ) {
+            return;
+        }
+        hand_over(&shared, idx, conn);
+        if eof {
+            return;
+        }
     }
-    if !decode(&shared, &tx, stream, conn, &mut dec, &[], true) {
-        return;
+    // Superseded: keep reading (never close first) until the peer closes.
+    while !shared.shutdown.load(Ordering::SeqCst) {
+        match sock.read(&mut buf) {
+            Ok(0) => return,
+            Ok(_) => {}
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                ) => {}
+            Err(_) => return,
+        }
     }
-    shared.status.lock().unwrap()[idx].connected = false;
-    send(&tx, &shared, LinkEvent::Disconnected { stream, connection: conn, reason });
 }
 
 /// Decodes one chunk (or the end of the stream) and sends the events. Audio events are sent while
 /// the joiner is locked, so that hops reach the queue in the order the joiner releases them even
 /// though two readers (SST and audio) release them. Returns false once the consumer is gone.
-fn decode(shared: &Shared, tx: &SyncSender<LinkEvent>, stream: Stream, conn: u64, dec: &mut Decoder, data: &[u8], end: bool) -> bool {
+fn decode(
+    shared: &Shared,
+    tx: &SyncSender<LinkEvent>,
+    stream: Stream,
+    conn: u64,
+    dec: &mut Decoder,
+    data: &[u8],
+    end: bool,
+) -> bool {
     let (mut msgs, mut errs) = (0u64, 0u64);
     let mut ok = true;
     let mut released = Vec::new();
@@ -387,27 +577,54 @@ fn decode(shared: &Shared, tx: &SyncSender<LinkEvent>, stream: Stream, conn: u64
                         let ids = m.track_ids();
                         let ts = m.timestamp;
                         ok = ok && send(tx, shared, LinkEvent::Sst(m));
-                        for (j, audio_stream) in [(0, Stream::Separated), (1, Stream::Postfiltered)] {
+                        for (j, audio_stream) in [(0, Stream::Separated), (1, Stream::Postfiltered)]
+                        {
                             let mut jn = shared.joiners[j].lock().unwrap();
                             jn.push_sst(ts, ids.clone(), &mut released);
                             for audio in released.drain(..) {
-                                ok = ok && send(tx, shared, LinkEvent::Audio { stream: audio_stream, audio });
+                                ok = ok
+                                    && send(
+                                        tx,
+                                        shared,
+                                        LinkEvent::Audio {
+                                            stream: audio_stream,
+                                            audio,
+                                        },
+                                    );
                             }
                         }
                     }
                     Err(error) => {
                         errs += 1;
-                        ok = ok && send(tx, shared, LinkEvent::Error { stream, connection: conn, error });
+                        ok = ok
+                            && send(
+                                tx,
+                                shared,
+                                LinkEvent::Error {
+                                    stream,
+                                    connection: conn,
+                                    error,
+                                },
+                            );
                     }
                 }
             }
         }
         Decoder::Audio(d) => {
-            let j = if stream == Stream::Separated { 0 } else { 1 };
+            let j = joiner_index(stream).expect("an audio stream");
             if end {
                 if let Some(error) = d.finish() {
                     errs += 1;
-                    ok = ok && send(tx, shared, LinkEvent::Error { stream, connection: conn, error });
+                    ok = ok
+                        && send(
+                            tx,
+                            shared,
+                            LinkEvent::Error {
+                                stream,
+                                connection: conn,
+                                error,
+                            },
+                        );
                 }
             }
             let mut hops = Vec::new();

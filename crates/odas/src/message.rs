@@ -91,14 +91,22 @@ pub struct Bearing {
     pub near_vertical: bool,
 }
 
-impl OdasConfig {
+/// The array-to-base rotation and the near-vertical threshold, computed once for many bearings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseFrame {
+    rotation: [[f64; 3]; 3],
+    near_vertical_elevation: f64,
+}
+
+impl BaseFrame {
     /// Bearing of an array-frame direction, or `None` for a zero vector (an empty slot).
+    #[inline]
     pub fn bearing(&self, x: f64, y: f64, z: f64) -> Option<Bearing> {
         let n = (x * x + y * y + z * z).sqrt();
         if n.is_nan() || n <= 1e-9 {
             return None;
         }
-        let r = self.extrinsic.rotation();
+        let r = &self.rotation;
         let bx = r[0][0] * x + r[0][1] * y + r[0][2] * z;
         let by = r[1][0] * x + r[1][1] * y + r[1][2] * z;
         let bz = r[2][0] * x + r[2][1] * y + r[2][2] * z;
@@ -108,6 +116,21 @@ impl OdasConfig {
             elevation,
             near_vertical: elevation > self.near_vertical_elevation,
         })
+    }
+}
+
+impl OdasConfig {
+    /// The frame in which bearings are reported (`base_link`).
+    pub fn base_frame(&self) -> BaseFrame {
+        BaseFrame {
+            rotation: self.extrinsic.rotation(),
+            near_vertical_elevation: self.near_vertical_elevation,
+        }
+    }
+
+    /// Bearing of one array-frame direction (see [`BaseFrame::bearing`] for many).
+    pub fn bearing(&self, x: f64, y: f64, z: f64) -> Option<Bearing> {
+        self.base_frame().bearing(x, y, z)
     }
 
     /// A potential is inactive when its energy is below `min_energy`.

@@ -120,10 +120,27 @@ impl StreamParser {
 
     /// Ends the stream: a message still open becomes a `Truncated` error. The parser is reset.
     pub fn finish(&mut self, out: &mut Vec<ParseEvent>) {
-        if matches!(self.state, State::Between) && self.buf.iter().any(|b| !b.is_ascii_whitespace()) {
-            let start = self.buf.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(0);
+        if self.pending_scan.is_some() {
+            // Parse what is buffered once more: a malformed message with no closing '}' yet is a
+            // parse error (as in one piece), not a truncation.
+            let buf = std::mem::take(&mut self.buf);
+            let used = self.run(&buf, out);
+            self.buf = buf;
+            self.buf.drain(..used);
+            self.base += used as u64;
+        }
+        if matches!(self.state, State::Between) && self.buf.iter().any(|b| !b.is_ascii_whitespace())
+        {
+            let start = self
+                .buf
+                .iter()
+                .position(|b| !b.is_ascii_whitespace())
+                .unwrap_or(0);
             self.errors += 1;
-            out.push(Err(OdasError::Truncated { offset: self.base + start as u64, len: self.buf.len() - start }));
+            out.push(Err(OdasError::Truncated {
+                offset: self.base + start as u64,
+                len: self.buf.len() - start,
+            }));
         }
         self.base += self.buf.len() as u64;
         self.buf.clear();
@@ -147,7 +164,10 @@ impl StreamParser {
                     }
                     if data[pos] != b'{' {
                         self.errors += 1;
-                        out.push(Err(OdasError::Garbage { offset: self.base + pos as u64, byte: data[pos] }));
+                        out.push(Err(OdasError::Garbage {
+                            offset: self.base + pos as u64,
+                            byte: data[pos],
+                        }));
                         self.state = State::Garbage;
                         continue;
                     }
@@ -162,7 +182,10 @@ impl StreamParser {
                         Err(PErr::Incomplete) => {
                             if slice.len() >= self.cap {
                                 self.errors += 1;
-                                out.push(Err(OdasError::MessageTooLarge { offset: self.base + pos as u64, cap: self.cap }));
+                                out.push(Err(OdasError::MessageTooLarge {
+                                    offset: self.base + pos as u64,
+                                    cap: self.cap,
+                                }));
                                 self.state = State::Resync { from: pos + 1 };
                             } else {
                                 self.pending_scan = Some(slice.len());
@@ -171,7 +194,10 @@ impl StreamParser {
                         }
                         Err(PErr::Invalid { at, reason }) => {
                             self.errors += 1;
-                            out.push(Err(OdasError::Parse { offset: self.base + (pos + at) as u64, reason }));
+                            out.push(Err(OdasError::Parse {
+                                offset: self.base + (pos + at) as u64,
+                                reason,
+                            }));
                             self.state = State::Resync { from: pos + 1 };
                         }
                     }
@@ -190,7 +216,9 @@ impl StreamParser {
                             None => {
                                 // Keep the last byte: a '{' at the start of the next chunk may start a line.
                                 let keep = data.len().saturating_sub(1).max(pos);
-                                self.state = State::Resync { from: data.len() - keep };
+                                self.state = State::Resync {
+                                    from: data.len() - keep,
+                                };
                                 return keep;
                             }
                             Some(k) => {
@@ -285,14 +313,30 @@ struct Reader<'a> {
 impl<'a> Reader<'a> {
     #[inline]
     fn invalid<T>(&self, at: usize, reason: impl Into<String>) -> PResult<T> {
-        Err(PErr::Invalid { at, reason: reason.into() })
+        Err(PErr::Invalid {
+            at,
+            reason: reason.into(),
+        })
     }
 
     #[inline]
     fn ws(&mut self) {
-        while self.i < self.s.len() && is_ws(self.s[self.i]) {
-            self.i += 1;
+        let s = self.s;
+        let mut i = self.i;
+        // Pretty-printed indentation: skip runs of spaces eight at a time.
+        while let Some(w) = s.get(i..i + 8) {
+            if w != b"        " {
+                break;
+            }
+            i += 8;
         }
+        while let Some(&b) = s.get(i) {
+            if !is_ws(b) {
+                break;
+            }
+            i += 1;
+        }
+        self.i = i;
     }
 
     /// Next non-whitespace byte (not consumed).
@@ -306,7 +350,10 @@ impl<'a> Reader<'a> {
     fn expect(&mut self, b: u8, what: &str) -> PResult<()> {
         let c = self.peek()?;
         if c != b {
-            return self.invalid(self.i, format!("expected '{}' {what}, found {}", b as char, describe(c)));
+            return self.invalid(
+                self.i,
+                format!("expected '{}' {what}, found {}", b as char, describe(c)),
+            );
         }
         self.i += 1;
         Ok(())
@@ -322,119 +369,155 @@ impl<'a> Reader<'a> {
         } else if c == close {
             Ok(false)
         } else {
-            self.invalid(self.i - 1, format!("expected ',' or '{}' {ctx}, found {}", close as char, describe(c)))
+            self.invalid(
+                self.i - 1,
+                format!(
+                    "expected ',' or '{}' {ctx}, found {}",
+                    close as char,
+                    describe(c)
+                ),
+            )
         }
     }
 
-    /// A JSON string; returns the raw bytes between the quotes when it has no escapes.
-    fn string(&mut self, ctx: &str) -> PResult<std::borrow::Cow<'a, str>> {
+    /// The raw bytes of a JSON string (between the quotes), its start, and whether it has escapes.
+    #[inline]
+    fn raw_string(&mut self, ctx: &dyn std::fmt::Display) -> PResult<(&'a [u8], usize, bool)> {
         let c = self.peek()?;
         if c != b'"' {
-            return self.invalid(self.i, format!("expected a string {ctx}, found {}", describe(c)));
+            return self.invalid(
+                self.i,
+                format!("expected a string {ctx}, found {}", describe(c)),
+            );
         }
+        let s = self.s;
         let start = self.i + 1;
         let mut j = start;
         let mut escaped = false;
         loop {
-            let b = *self.s.get(j).ok_or(PErr::Incomplete)?;
-            match b {
-                b'"' => break,
-                b'\\' => {
-                    escaped = true;
-                    j += 2;
-                }
-                0..=0x1f => return self.invalid(j, format!("control byte 0x{b:02x} inside a string {ctx}")),
-                _ => j += 1,
+            let Some(&b) = s.get(j) else {
+                return Err(PErr::Incomplete);
+            };
+            if b == b'"' {
+                break;
+            } else if b == b'\\' {
+                escaped = true;
+                j += 2;
+            } else if b < 0x20 {
+                return self.invalid(j, format!("control byte 0x{b:02x} inside a string {ctx}"));
+            } else {
+                j += 1;
             }
         }
-        if j >= self.s.len() {
-            return Err(PErr::Incomplete);
-        }
-        let raw = &self.s[start..j];
         self.i = j + 1;
+        Ok((&s[start..j], start, escaped))
+    }
+
+    /// A JSON string value.
+    fn string(&mut self, ctx: &dyn std::fmt::Display) -> PResult<std::borrow::Cow<'a, str>> {
+        let (raw, start, escaped) = self.raw_string(ctx)?;
         if !escaped {
             return match std::str::from_utf8(raw) {
                 Ok(s) => Ok(std::borrow::Cow::Borrowed(s)),
-                Err(e) => self.invalid(start + e.valid_up_to(), format!("invalid UTF-8 in a string {ctx}")),
+                Err(e) => self.invalid(
+                    start + e.valid_up_to(),
+                    format!("invalid UTF-8 in a string {ctx}"),
+                ),
             };
         }
-        unescape(raw).map(std::borrow::Cow::Owned).map_err(|(k, r)| PErr::Invalid { at: start + k, reason: format!("{r} in a string {ctx}") })
+        unescape(raw)
+            .map(std::borrow::Cow::Owned)
+            .map_err(|(k, r)| PErr::Invalid {
+                at: start + k,
+                reason: format!("{r} in a string {ctx}"),
+            })
+    }
+
+    /// An object key as bytes (escapes decoded; UTF-8 is checked only where a key is unescaped).
+    #[inline]
+    fn key(&mut self, ctx: &dyn std::fmt::Display) -> PResult<std::borrow::Cow<'a, [u8]>> {
+        let (raw, start, escaped) = self.raw_string(ctx)?;
+        if !escaped {
+            return Ok(std::borrow::Cow::Borrowed(raw));
+        }
+        unescape(raw)
+            .map(|k| std::borrow::Cow::Owned(k.into_bytes()))
+            .map_err(|(k, r)| PErr::Invalid {
+                at: start + k,
+                reason: format!("{r} in a string {ctx}"),
+            })
     }
 
     /// A JSON number (also `-0.000` and exponent forms).
-    fn number(&mut self, field: &str) -> PResult<f64> {
+    fn number(&mut self, field: &dyn std::fmt::Display) -> PResult<f64> {
         let c = self.peek()?;
         let start = self.i;
         let s = self.s;
-        let mut j = start;
+        let mut j = start + (c == b'-') as usize;
         let neg = c == b'-';
-        if neg {
-            j += 1;
-        }
+        // Up to 19 digits (integer and fraction) fit in a u64; longer ones take std's parser.
         let mut mant: u64 = 0;
-        let mut digits = 0u32; // significant digits held in `mant`
+        let mut nd = 0u32;
         let mut exp10: i32 = 0;
-        let mut any = false;
-        let mut exact = true;
-        while j < s.len() && s[j].is_ascii_digit() {
-            any = true;
-            if digits < 19 {
-                mant = mant * 10 + (s[j] - b'0') as u64;
-                if mant != 0 {
-                    digits += 1;
-                }
-            } else {
-                exp10 += 1;
-                exact = false;
-            }
-            j += 1;
+        let int0 = j;
+        scan_digits(s, &mut j, &mut mant, &mut nd);
+        if j == int0 {
+            return match s.get(j) {
+                None => Err(PErr::Incomplete),
+                Some(&b) => self.invalid(
+                    start,
+                    format!("field `{field}`: expected a number, found {}", describe(b)),
+                ),
+            };
         }
-        if !any {
-            if j >= s.len() {
-                return Err(PErr::Incomplete);
-            }
-            return self.invalid(start, format!("field `{field}`: expected a number, found {}", describe(s[j])));
-        }
-        if j < s.len() && s[j] == b'.' {
+        if s.get(j) == Some(&b'.') {
             j += 1;
             let f0 = j;
-            while j < s.len() && s[j].is_ascii_digit() {
-                if digits < 19 {
-                    mant = mant * 10 + (s[j] - b'0') as u64;
-                    if mant != 0 {
-                        digits += 1;
-                    }
-                    exp10 -= 1;
-                } else {
-                    exact = false;
-                }
-                j += 1;
-            }
+            scan_digits(s, &mut j, &mut mant, &mut nd);
+            exp10 -= (j - f0) as i32;
             if j == f0 {
-                if j >= s.len() {
-                    return Err(PErr::Incomplete);
-                }
-                return self.invalid(j, format!("field `{field}`: expected a digit after '.', found {}", describe(s[j])));
+                return match s.get(j) {
+                    None => Err(PErr::Incomplete),
+                    Some(&b) => self.invalid(
+                        j,
+                        format!(
+                            "field `{field}`: expected a digit after '.', found {}",
+                            describe(b)
+                        ),
+                    ),
+                };
             }
         }
-        if j < s.len() && (s[j] == b'e' || s[j] == b'E') {
+        if matches!(s.get(j), Some(b'e' | b'E')) {
             j += 1;
             let mut eneg = false;
-            if j < s.len() && (s[j] == b'+' || s[j] == b'-') {
-                eneg = s[j] == b'-';
-                j += 1;
+            if let Some(&b) = s.get(j) {
+                if b == b'+' || b == b'-' {
+                    eneg = b == b'-';
+                    j += 1;
+                }
             }
             let e0 = j;
             let mut e: i32 = 0;
-            while j < s.len() && s[j].is_ascii_digit() {
-                e = (e * 10 + (s[j] - b'0') as i32).min(100_000);
+            while let Some(&b) = s.get(j) {
+                let d = b.wrapping_sub(b'0');
+                if d > 9 {
+                    break;
+                }
+                e = (e * 10 + d as i32).min(100_000);
                 j += 1;
             }
             if j == e0 {
-                if j >= s.len() {
-                    return Err(PErr::Incomplete);
-                }
-                return self.invalid(j, format!("field `{field}`: expected exponent digits, found {}", describe(s[j])));
+                return match s.get(j) {
+                    None => Err(PErr::Incomplete),
+                    Some(&b) => self.invalid(
+                        j,
+                        format!(
+                            "field `{field}`: expected exponent digits, found {}",
+                            describe(b)
+                        ),
+                    ),
+                };
             }
             exp10 += if eneg { -e } else { e };
         }
@@ -442,10 +525,15 @@ impl<'a> Reader<'a> {
         match s.get(j) {
             None => return Err(PErr::Incomplete),
             Some(&b) if is_ws(b) || b == b',' || b == b'}' || b == b']' => {}
-            Some(&b) => return self.invalid(j, format!("field `{field}`: unexpected {} after a number", describe(b))),
+            Some(&b) => {
+                return self.invalid(
+                    j,
+                    format!("field `{field}`: unexpected {} after a number", describe(b)),
+                )
+            }
         }
         self.i = j;
-        let v = if exact && mant < (1u64 << 53) && (-22..=22).contains(&exp10) {
+        let v = if nd <= 19 && mant < (1u64 << 53) && (-22..=22).contains(&exp10) {
             // Clinger's fast path: both operands exact, one correctly rounded operation.
             let m = mant as f64;
             if exp10 >= 0 {
@@ -457,21 +545,30 @@ impl<'a> Reader<'a> {
             let text = std::str::from_utf8(&s[start + neg as usize..j]).expect("ascii number");
             match text.parse::<f64>() {
                 Ok(v) => v,
-                Err(_) => return self.invalid(start, format!("field `{field}`: unparsable number {text:?}")),
+                Err(_) => {
+                    return self.invalid(
+                        start,
+                        format!("field `{field}`: unparsable number {text:?}"),
+                    )
+                }
             }
         };
-        Ok(if neg { -v } else { v })
+        // Set the sign bit without a branch (signs are unpredictable; `-0.000` stays negative).
+        Ok(f64::from_bits(v.to_bits() | ((neg as u64) << 63)))
     }
 
     /// A non-negative integer field (an ODAS `timeStamp` or track `id`).
-    fn integer(&mut self, field: &str) -> PResult<u64> {
+    fn integer(&mut self, field: &dyn std::fmt::Display) -> PResult<u64> {
         self.ws();
         let at = self.i;
         let v = self.number(field)?;
         if v >= 0.0 && v.fract() == 0.0 && v <= 9.007_199_254_740_992e15 {
             Ok(v as u64)
         } else {
-            self.invalid(at, format!("field `{field}`: expected a non-negative integer, found {v}"))
+            self.invalid(
+                at,
+                format!("field `{field}`: expected a non-negative integer, found {v}"),
+            )
         }
     }
 
@@ -482,7 +579,7 @@ impl<'a> Reader<'a> {
         }
         let c = self.peek()?;
         match c {
-            b'"' => self.string("(unknown field)").map(|_| ()),
+            b'"' => self.string(&"(unknown field)").map(|_| ()),
             b'{' => {
                 self.i += 1;
                 if self.peek()? == b'}' {
@@ -490,7 +587,7 @@ impl<'a> Reader<'a> {
                     return Ok(());
                 }
                 loop {
-                    self.string("as an object key")?;
+                    self.key(&"as an object key")?;
                     self.expect(b':', "after an object key")?;
                     self.skip_value(depth + 1)?;
                     if !self.next_member(b'}', "in an object")? {
@@ -514,7 +611,7 @@ impl<'a> Reader<'a> {
             b't' => self.literal(b"true"),
             b'f' => self.literal(b"false"),
             b'n' => self.literal(b"null"),
-            _ => self.number("(unknown field)").map(|_| ()),
+            _ => self.number(&"(unknown field)").map(|_| ()),
         }
     }
 
@@ -522,7 +619,13 @@ impl<'a> Reader<'a> {
         let rest = &self.s[self.i..];
         let n = rest.len().min(word.len());
         if rest[..n] != word[..n] {
-            return self.invalid(self.i, format!("invalid literal, expected {:?}", std::str::from_utf8(word).unwrap()));
+            return self.invalid(
+                self.i,
+                format!(
+                    "invalid literal, expected {:?}",
+                    std::str::from_utf8(word).unwrap()
+                ),
+            );
         }
         if n < word.len() {
             return Err(PErr::Incomplete);
@@ -532,9 +635,24 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// Accumulates the decimal digits at `s[*j..]` into `mant` (wrapping past 19 digits: callers check
+/// `nd`), counting them in `nd`.
+#[inline(always)]
+fn scan_digits(s: &[u8], j: &mut usize, mant: &mut u64, nd: &mut u32) {
+    while let Some(&b) = s.get(*j) {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *mant = mant.wrapping_mul(10).wrapping_add(d as u64);
+        *nd += 1;
+        *j += 1;
+    }
+}
+
 static POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
-    1e20, 1e21, 1e22,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
 fn unescape(raw: &[u8]) -> Result<String, (usize, &'static str)> {
@@ -598,11 +716,11 @@ fn parse_message(kind: StreamKind, s: &[u8]) -> PResult<(Message, usize)> {
     let mut sst: Option<Vec<Slot>> = None;
     if r.peek()? != b'}' {
         loop {
-            let key = r.string("as a message key")?;
+            let key = r.key(&"as a message key")?;
             r.expect(b':', "after a message key")?;
             match &*key {
-                "timeStamp" => timestamp = Some(r.integer("timeStamp")?),
-                "src" => match kind {
+                b"timeStamp" => timestamp = Some(r.integer(&"timeStamp")?),
+                b"src" => match kind {
                     StreamKind::Ssl => ssl = Some(parse_src(&mut r, parse_pot)?),
                     StreamKind::Sst => sst = Some(parse_src(&mut r, parse_slot)?),
                 },
@@ -632,7 +750,10 @@ fn parse_message(kind: StreamKind, s: &[u8]) -> PResult<(Message, usize)> {
     Ok((msg, end))
 }
 
-fn parse_src<T>(r: &mut Reader<'_>, entry: fn(&mut Reader<'_>, usize) -> PResult<T>) -> PResult<Vec<T>> {
+fn parse_src<T>(
+    r: &mut Reader<'_>,
+    entry: fn(&mut Reader<'_>, usize) -> PResult<T>,
+) -> PResult<Vec<T>> {
     r.expect(b'[', "for field `src`")?;
     let mut items = Vec::with_capacity(4);
     if r.peek()? == b']' {
@@ -649,11 +770,18 @@ fn parse_src<T>(r: &mut Reader<'_>, entry: fn(&mut Reader<'_>, usize) -> PResult
 
 /// Reads the members of one `src` entry object, calling `member(reader, key)` for each key; it
 /// returns false for keys it does not know (they are skipped).
-fn parse_entry(r: &mut Reader<'_>, idx: usize, mut member: impl FnMut(&mut Reader<'_>, &str) -> PResult<bool>) -> PResult<usize> {
+fn parse_entry(
+    r: &mut Reader<'_>,
+    idx: usize,
+    mut member: impl FnMut(&mut Reader<'_>, &[u8]) -> PResult<bool>,
+) -> PResult<usize> {
     let c = r.peek()?;
     let at = r.i;
     if c != b'{' {
-        return r.invalid(at, format!("src[{idx}]: expected an object, found {}", describe(c)));
+        return r.invalid(
+            at,
+            format!("src[{idx}]: expected an object, found {}", describe(c)),
+        );
     }
     r.i += 1;
     if r.peek()? == b'}' {
@@ -661,10 +789,13 @@ fn parse_entry(r: &mut Reader<'_>, idx: usize, mut member: impl FnMut(&mut Reade
         return Ok(at);
     }
     loop {
-        let key = r.string("as a key")?;
+        let key = r.key(&"as a key")?;
         r.expect(b':', "after a key")?;
-        if key == "timeStamp" {
-            return r.invalid(at, format!("src[{idx}]: a message starts inside `src` (earlier message truncated?)"));
+        if &*key == b"timeStamp" {
+            return r.invalid(
+                at,
+                format!("src[{idx}]: a message starts inside `src` (earlier message truncated?)"),
+            );
         }
         if !member(r, &key)? {
             r.skip_value(2)?;
@@ -675,12 +806,39 @@ fn parse_entry(r: &mut Reader<'_>, idx: usize, mut member: impl FnMut(&mut Reade
     }
 }
 
-fn field_name(idx: usize, key: &str) -> String {
-    format!("src[{idx}].{key}")
+/// `src[idx].key`, formatted only when an error names it.
+struct FieldName<'k> {
+    idx: usize,
+    key: &'k [u8],
+}
+
+impl std::fmt::Display for FieldName<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "src[{}].{}", self.idx, String::from_utf8_lossy(self.key))
+    }
+}
+
+/// `for field `src[idx].key``, for string errors.
+struct ForField<'k>(FieldName<'k>);
+
+impl std::fmt::Display for ForField<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "for field `{}`", self.0)
+    }
+}
+
+fn field_name(idx: usize, key: &[u8]) -> FieldName<'_> {
+    FieldName { idx, key }
 }
 
 /// The four numeric fields of an entry, or an error naming the first one missing.
-fn required(r: &Reader<'_>, at: usize, idx: usize, v: [Option<f64>; 4], names: [&str; 4]) -> PResult<[f64; 4]> {
+fn required(
+    r: &Reader<'_>,
+    at: usize,
+    idx: usize,
+    v: [Option<f64>; 4],
+    names: [&str; 4],
+) -> PResult<[f64; 4]> {
     let mut out = [0.0; 4];
     for k in 0..4 {
         match v[k] {
@@ -691,14 +849,123 @@ fn required(r: &Reader<'_>, at: usize, idx: usize, v: [Option<f64>; 4], names: [
     Ok(out)
 }
 
+// --- Fast paths for the exact layout `odaslive` prints -------------------------------------------
+//
+// `{ "x": -0.425, "y": 0.862, "z": 0.276, "E": 0.126 }` and
+// `{ "id": 4, "tag": "dynamic", "x": 0.474, "y": 0.834, "z": 0.282, "activity": 0.987 }`.
+// Each accepts only a subset of what the general path accepts and computes the same values the
+// same way; anything else (other spacing, exponents, extra fields, errors) falls back to the
+// general path from the entry's start, so results never depend on which path ran.
+
+/// Matches literal `lit` at `s[*i..]` (a fixed-size compare, inlined: no memcmp call).
+#[inline(always)]
+fn lit<const N: usize>(s: &[u8], i: &mut usize, lit: &[u8; N]) -> Option<()> {
+    let w: &[u8; N] = s.get(*i..*i + N)?.try_into().ok()?;
+    if w == lit {
+        *i += N;
+        Some(())
+    } else {
+        None
+    }
+}
+
+/// A plain decimal `-?digits(.digits)?` of at most 19 digits, exactly as `Reader::number` computes it.
+#[inline(always)]
+fn plain_number(s: &[u8], i: &mut usize) -> Option<f64> {
+    let neg = *s.get(*i)? == b'-';
+    let mut j = *i + neg as usize;
+    let (mut mant, mut nd) = (0u64, 0u32);
+    let int0 = j;
+    scan_digits(s, &mut j, &mut mant, &mut nd);
+    if j == int0 {
+        return None;
+    }
+    let mut frac = 0usize;
+    if s.get(j) == Some(&b'.') {
+        j += 1;
+        let f0 = j;
+        scan_digits(s, &mut j, &mut mant, &mut nd);
+        frac = j - f0;
+        if frac == 0 || frac > 22 {
+            return None;
+        }
+    }
+    if nd > 19 || mant >= 1u64 << 53 || matches!(s.get(j), Some(b'e' | b'E')) {
+        return None;
+    }
+    *i = j;
+    let v = mant as f64 / POW10[frac];
+    Some(f64::from_bits(v.to_bits() | ((neg as u64) << 63)))
+}
+
+fn fast_pot(r: &mut Reader<'_>) -> Option<Pot> {
+    let (s, mut i) = (r.s, r.i);
+    lit(s, &mut i, b"{ \"x\": ")?;
+    let x = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"y\": ")?;
+    let y = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"z\": ")?;
+    let z = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"E\": ")?;
+    let energy = plain_number(s, &mut i)?;
+    lit(s, &mut i, b" }")?;
+    r.i = i;
+    Some(Pot { x, y, z, energy })
+}
+
+fn fast_slot(r: &mut Reader<'_>) -> Option<Slot> {
+    let (s, mut i) = (r.s, r.i);
+    lit(s, &mut i, b"{ \"id\": ")?;
+    let id0 = i;
+    let id = plain_number(s, &mut i)?;
+    if s[id0] == b'-' || s[id0..i].contains(&b'.') || id > 9.007_199_254_740_992e15 {
+        return None;
+    }
+    lit(s, &mut i, b", \"tag\": \"")?;
+    let t0 = i;
+    while let Some(&b) = s.get(i) {
+        if b == b'"' {
+            break;
+        }
+        if b == b'\\' || b < 0x20 {
+            return None;
+        }
+        i += 1;
+    }
+    let tag = std::str::from_utf8(s.get(t0..i)?).ok()?;
+    i += 1;
+    lit(s, &mut i, b", \"x\": ")?;
+    let x = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"y\": ")?;
+    let y = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"z\": ")?;
+    let z = plain_number(s, &mut i)?;
+    lit(s, &mut i, b", \"activity\": ")?;
+    let activity = plain_number(s, &mut i)?;
+    lit(s, &mut i, b" }")?;
+    r.i = i;
+    Some(Slot {
+        id: id as u64,
+        tag: tag.to_owned(),
+        x,
+        y,
+        z,
+        activity,
+    })
+}
+
 fn parse_pot(r: &mut Reader<'_>, idx: usize) -> PResult<Pot> {
+    r.ws();
+    if let Some(p) = fast_pot(r) {
+        return Ok(p);
+    }
     let mut v = [None::<f64>; 4];
     let at = parse_entry(r, idx, |r, key| {
         let k = match key {
-            "x" => 0,
-            "y" => 1,
-            "z" => 2,
-            "E" => 3,
+            b"x" => 0,
+            b"y" => 1,
+            b"z" => 2,
+            b"E" => 3,
             _ => return Ok(false),
         };
         v[k] = Some(r.number(&field_name(idx, key))?);
@@ -709,17 +976,21 @@ fn parse_pot(r: &mut Reader<'_>, idx: usize) -> PResult<Pot> {
 }
 
 fn parse_slot(r: &mut Reader<'_>, idx: usize) -> PResult<Slot> {
+    r.ws();
+    if let Some(q) = fast_slot(r) {
+        return Ok(q);
+    }
     let mut v = [None::<f64>; 4];
     let mut id = None;
     let mut tag = None;
     let at = parse_entry(r, idx, |r, key| {
         match key {
-            "id" => id = Some(r.integer(&field_name(idx, key))?),
-            "tag" => tag = Some(r.string(&format!("for field `{}`", field_name(idx, key)))?.into_owned()),
-            "x" => v[0] = Some(r.number(&field_name(idx, key))?),
-            "y" => v[1] = Some(r.number(&field_name(idx, key))?),
-            "z" => v[2] = Some(r.number(&field_name(idx, key))?),
-            "activity" => v[3] = Some(r.number(&field_name(idx, key))?),
+            b"id" => id = Some(r.integer(&field_name(idx, key))?),
+            b"tag" => tag = Some(r.string(&ForField(field_name(idx, key)))?.into_owned()),
+            b"x" => v[0] = Some(r.number(&field_name(idx, key))?),
+            b"y" => v[1] = Some(r.number(&field_name(idx, key))?),
+            b"z" => v[2] = Some(r.number(&field_name(idx, key))?),
+            b"activity" => v[3] = Some(r.number(&field_name(idx, key))?),
             _ => return Ok(false),
         }
         Ok(true)
@@ -728,7 +999,14 @@ fn parse_slot(r: &mut Reader<'_>, idx: usize) -> PResult<Slot> {
         return r.invalid(at, format!("src[{idx}]: missing field `id`"));
     };
     let [x, y, z, activity] = required(r, at, idx, v, ["x", "y", "z", "activity"])?;
-    Ok(Slot { id, tag: tag.unwrap_or_default(), x, y, z, activity })
+    Ok(Slot {
+        id,
+        tag: tag.unwrap_or_default(),
+        x,
+        y,
+        z,
+        activity,
+    })
 }
 
 /// Parses a whole byte buffer (a capture file) with one parser.

@@ -19,7 +19,9 @@ fn interleaved_s16(hops: usize, ch: usize, n: usize) -> Vec<u8> {
 fn s16_demux_is_chunking_invariant_and_scaled() {
     let data = interleaved_s16(5, 3, 128);
     let mut whole = Vec::new();
-    AudioDemux::new(3, 128, SampleFormat::S16Le).unwrap().feed(&data, &mut whole);
+    AudioDemux::new(3, 128, SampleFormat::S16Le)
+        .unwrap()
+        .feed(&data, &mut whole);
     let mut d = AudioDemux::new(3, 128, SampleFormat::S16Le).unwrap();
     let mut pieces = Vec::new();
     for c in data.chunks(77) {
@@ -49,13 +51,24 @@ fn s32_demux_and_partial_hop() {
     assert_eq!(out[0].channel(0), &[-0.125, -0.25, -0.375, -0.5]);
     assert_eq!(out[0].channel(1), &[0.125, 0.25, 0.375, 0.5]);
     let err = d.finish().unwrap().to_string();
-    assert!(err.contains("3 of 32 bytes") && err.contains("byte 32"), "{err}");
+    assert!(
+        err.contains("3 of 32 bytes") && err.contains("byte 32"),
+        "{err}"
+    );
     assert!(AudioDemux::new(0, 128, SampleFormat::S16Le).is_err());
-    assert!(SampleFormat::from_bits(24).unwrap_err().to_string().contains("sample_bits = 24"));
+    assert!(SampleFormat::from_bits(24)
+        .unwrap_err()
+        .to_string()
+        .contains("sample_bits = 24"));
 }
 
 fn hop(i: u64, ch: usize) -> AudioHop {
-    AudioHop { hop_index: i, channels: ch, hop_size: 2, samples: (0..ch * 2).map(|k| (i * 10 + k as u64) as f32).collect() }
+    AudioHop {
+        hop_index: i,
+        channels: ch,
+        hop_size: 2,
+        samples: (0..ch * 2).map(|k| (i * 10 + k as u64) as f32).collect(),
+    }
 }
 
 #[test]
@@ -71,7 +84,10 @@ fn audio_follows_the_track_when_slots_change_owner() {
     assert_eq!(out.len(), 2);
     assert_eq!(out[0].track(5).unwrap(), out[0].hop.channel(0));
     assert_eq!(out[1].track(5).unwrap(), out[1].hop.channel(1));
-    assert!(out[1].track(0).is_none(), "id 0 is an empty slot, not a track");
+    assert!(
+        out[1].track(0).is_none(),
+        "id 0 is an empty slot, not a track"
+    );
     // SST ahead of audio: released at once.
     j.push_sst(3, vec![7, 5], &mut out);
     j.push_audio(hop(2, 2), &mut out);
@@ -91,5 +107,8 @@ fn audio_follows_the_track_when_slots_change_owner() {
     }
     assert_eq!(out.len(), 7);
     j.flush(&mut out);
-    assert_eq!(out.iter().map(|t| t.hop.hop_index).collect::<Vec<_>>(), (0..10).collect::<Vec<_>>());
+    assert_eq!(
+        out.iter().map(|t| t.hop.hop_index).collect::<Vec<_>>(),
+        (0..10).collect::<Vec<_>>()
+    );
 }

@@ -6,7 +6,13 @@ use common::{scene, SCENES};
 use odas::{read_capture, CaptureOptions, Extrinsic, OdasConfig};
 
 fn array_frame() -> CaptureOptions {
-    CaptureOptions { config: OdasConfig { extrinsic: Extrinsic::IDENTITY, ..Default::default() }, ..Default::default() }
+    CaptureOptions {
+        config: OdasConfig {
+            extrinsic: Extrinsic::IDENTITY,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -59,7 +65,10 @@ fn sst_tracks_match_the_readme_tables() {
                 e.2 = m.timestamp;
             }
         }
-        let got: Vec<_> = seen.into_iter().map(|(id, (slot, a, b))| (id, slot, a, b)).collect();
+        let got: Vec<_> = seen
+            .into_iter()
+            .map(|(id, (slot, a, b))| (id, slot, a, b))
+            .collect();
         assert_eq!(got, readme_tracks(name), "{name}");
     }
 }
@@ -67,7 +76,10 @@ fn sst_tracks_match_the_readme_tables() {
 #[test]
 fn caller_only_tracks_lie_on_the_caller() {
     let cap = read_capture(scene("caller_only"), &array_frame()).unwrap();
-    let cfg = OdasConfig { extrinsic: Extrinsic::IDENTITY, ..Default::default() };
+    let cfg = OdasConfig {
+        extrinsic: Extrinsic::IDENTITY,
+        ..Default::default()
+    };
     let (mut n, mut near) = (0, 0);
     for m in &cap.sst {
         for s in m.slots.iter().filter(|s| s.id != 0) {
@@ -78,7 +90,10 @@ fn caller_only_tracks_lie_on_the_caller() {
         }
     }
     assert_eq!(n, 1160, "track-hops (README)");
-    assert!(near as f64 >= 0.95 * n as f64, "{near} of {n} within 10 deg");
+    assert!(
+        near as f64 >= 0.95 * n as f64,
+        "{near} of {n} within 10 deg"
+    );
 }
 
 #[test]
@@ -106,8 +121,15 @@ fn audio_follows_sst_slots() {
         }
     }
     // Empty slots are exact zeros except the one last hop after a track leaves (README).
-    assert!(empty_total - empty_zero <= 8, "{} nonzero empty-slot hops", empty_total - empty_zero);
-    assert_eq!(occupied_nonzero, 3548, "occupied track-hops carry audio (README: 3548)");
+    assert!(
+        empty_total - empty_zero <= 8,
+        "{} nonzero empty-slot hops",
+        empty_total - empty_zero
+    );
+    assert_eq!(
+        occupied_nonzero, 3548,
+        "occupied track-hops carry audio (README: 3548)"
+    );
 }
 
 #[test]
@@ -117,14 +139,35 @@ fn derived_time_and_paper_extrinsic() {
     assert!((cfg.time_of(1) - 0.008).abs() < 1e-12);
     // Paper robot: yaw 180 deg, so an array-frame bearing of +60 deg is -120 deg from base_link.
     let (az, el) = (60f64.to_radians(), 10f64.to_radians());
-    let b = cfg.bearing(az.cos() * el.cos(), az.sin() * el.cos(), el.sin()).unwrap();
-    assert!((b.azimuth.to_degrees() + 120.0).abs() < 1e-9, "{}", b.azimuth.to_degrees());
+    let b = cfg
+        .bearing(az.cos() * el.cos(), az.sin() * el.cos(), el.sin())
+        .unwrap();
+    assert!(
+        (b.azimuth.to_degrees() + 120.0).abs() < 1e-9,
+        "{}",
+        b.azimuth.to_degrees()
+    );
     assert!((b.elevation.to_degrees() - 10.0).abs() < 1e-9);
     assert!(!b.near_vertical);
     assert!(cfg.bearing(0.0, 0.0, 1.0).unwrap().near_vertical);
     assert!(cfg.bearing(0.0, 0.0, 0.0).is_none());
     assert_eq!(Extrinsic::paper_robot().translation, [-0.25, 0.0, 0.30]);
     // A pitch rotates directions too: pitch +90 deg maps array +x onto base -z.
-    let pitched = OdasConfig { extrinsic: Extrinsic { pitch: std::f64::consts::FRAC_PI_2, ..Extrinsic::IDENTITY }, ..cfg };
-    assert!((pitched.bearing(1.0, 0.0, 0.0).unwrap().elevation.to_degrees() + 90.0).abs() < 1e-6);
+    let pitched = OdasConfig {
+        extrinsic: Extrinsic {
+            pitch: std::f64::consts::FRAC_PI_2,
+            ..Extrinsic::IDENTITY
+        },
+        ..cfg
+    };
+    assert!(
+        (pitched
+            .bearing(1.0, 0.0, 0.0)
+            .unwrap()
+            .elevation
+            .to_degrees()
+            + 90.0)
+            .abs()
+            < 1e-6
+    );
 }

@@ -8,7 +8,13 @@ use common::read;
 use odas::{LinkEvent, Listener, ListenerConfig, Stream};
 
 fn ephemeral() -> ListenerConfig {
-    ListenerConfig { ssl_port: Some(0), sst_port: Some(0), separated_port: Some(0), postfiltered_port: None, ..Default::default() }
+    ListenerConfig {
+        ssl_port: Some(0),
+        sst_port: Some(0),
+        separated_port: Some(0),
+        postfiltered_port: None,
+        ..Default::default()
+    }
 }
 
 /// Splits a capture file into its messages the way ODAS writes them (one write per message).
@@ -28,7 +34,11 @@ fn collect(l: &Listener, until: impl Fn(&[LinkEvent]) -> bool) -> Vec<LinkEvent>
     let mut evs = Vec::new();
     let t0 = Instant::now();
     while !until(&evs) {
-        assert!(t0.elapsed() < Duration::from_secs(20), "timed out; {} events", evs.len());
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "timed out; {} events",
+            evs.len()
+        );
         if let Some(e) = l.recv_timeout(Duration::from_millis(50)) {
             evs.push(e);
         }
@@ -40,12 +50,19 @@ fn collect(l: &Listener, until: impl Fn(&[LinkEvent]) -> bool) -> Vec<LinkEvent>
 fn loopback_every_message_once_in_order_across_a_reconnect() {
     // A join window longer than the capture: at full speed the audio reader may run far ahead of
     // the SST reader (the window's own behaviour is tested in tests/audio.rs).
-    let l = Listener::start(ListenerConfig { join_window: 4096, ..ephemeral() }).unwrap();
+    let l = Listener::start(ListenerConfig {
+        join_window: 4096,
+        ..ephemeral()
+    })
+    .unwrap();
     let sst = read("caller_vs_speaker", "sst.json");
     let raw = read("caller_vs_speaker", "separated.raw");
     let msgs: Vec<Vec<u8>> = messages(&sst).into_iter().map(|m| m.to_vec()).collect();
     assert_eq!(msgs.len(), 1501);
-    let (sst_port, sep_port) = (l.port(Stream::Sst).unwrap(), l.port(Stream::Separated).unwrap());
+    let (sst_port, sep_port) = (
+        l.port(Stream::Sst).unwrap(),
+        l.port(Stream::Separated).unwrap(),
+    );
     let client = std::thread::spawn(move || {
         // First run: 700 hops, then ODAS "restarts" and streams everything from the start.
         for n in [700usize, 1501] {
@@ -61,23 +78,63 @@ fn loopback_every_message_once_in_order_across_a_reconnect() {
     });
     let evs = collect(&l, |e| {
         e.iter().filter(|e| matches!(e, LinkEvent::Sst(_))).count() == 2201
-            && e.iter().filter(|e| matches!(e, LinkEvent::Audio { .. })).count() == 2201
+            && e.iter()
+                .filter(|e| matches!(e, LinkEvent::Audio { .. }))
+                .count()
+                == 2201
     });
     client.join().unwrap();
-    let ts: Vec<u64> = evs.iter().filter_map(|e| if let LinkEvent::Sst(m) = e { Some(m.timestamp) } else { None }).collect();
+    let ts: Vec<u64> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Sst(m) = e {
+                Some(m.timestamp)
+            } else {
+                None
+            }
+        })
+        .collect();
     let expect: Vec<u64> = (1..=700).chain(1..=1501).collect();
     assert_eq!(ts, expect);
     assert!(!evs.iter().any(|e| matches!(e, LinkEvent::Error { .. })));
     // Audio carries the ids of the SST message of its own hop.
-    let sst_ids: std::collections::HashMap<u64, Vec<u64>> =
-        evs.iter().filter_map(|e| if let LinkEvent::Sst(m) = e { Some((m.timestamp, m.track_ids())) } else { None }).collect();
-    let audio: Vec<_> = evs.iter().filter_map(|e| if let LinkEvent::Audio { audio, .. } = e { Some(audio) } else { None }).collect();
+    let sst_ids: std::collections::HashMap<u64, Vec<u64>> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Sst(m) = e {
+                Some((m.timestamp, m.track_ids()))
+            } else {
+                None
+            }
+        })
+        .collect();
+    let audio: Vec<_> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Audio { audio, .. } = e {
+                Some(audio)
+            } else {
+                None
+            }
+        })
+        .collect();
     let audio_ts: Vec<u64> = audio.iter().map(|a| a.hop.timestamp()).collect();
     assert_eq!(audio_ts, expect, "audio hops once each, in order");
     for a in &audio[700..] {
         assert_eq!(a.track_ids.as_ref(), sst_ids.get(&a.hop.timestamp()));
     }
-    let connects = evs.iter().filter(|e| matches!(e, LinkEvent::Connected { stream: Stream::Sst, .. })).count();
+    let connects = evs
+        .iter()
+        .filter(|e| {
+            matches!(
+                e,
+                LinkEvent::Connected {
+                    stream: Stream::Sst,
+                    ..
+                }
+            )
+        })
+        .count();
     assert_eq!(connects, 2);
     let st = l.status();
     assert_eq!(st[1].connections, 2);
@@ -93,19 +150,34 @@ fn never_closes_first_and_survives_a_malformed_message() {
     s.write_all(msgs[0]).unwrap();
     s.write_all(b"{\"timeStamp\": oops}\n").unwrap();
     s.write_all(msgs[1]).unwrap();
-    let evs = collect(&l, |e| e.iter().filter(|e| matches!(e, LinkEvent::Ssl(_))).count() == 2);
-    assert!(evs.iter().any(|e| matches!(e, LinkEvent::Error { stream: Stream::Ssl, .. })));
+    let evs = collect(&l, |e| {
+        e.iter().filter(|e| matches!(e, LinkEvent::Ssl(_))).count() == 2
+    });
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Error {
+            stream: Stream::Ssl,
+            ..
+        }
+    )));
     assert!(l.status()[0].connected);
     // Idle for a while: the server must not close (a read would return 0 on EOF).
-    s.set_read_timeout(Some(Duration::from_millis(300))).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(300)))
+        .unwrap();
     let mut b = [0u8; 1];
     match s.read(&mut b) {
-        Err(e) => assert!(matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut)),
+        Err(e) => assert!(matches!(
+            e.kind(),
+            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+        )),
         Ok(n) => panic!("server closed or wrote ({n} bytes)"),
     }
     s.write_all(msgs[2]).unwrap();
     drop(s);
-    let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Disconnected { .. })));
+    let evs = collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Disconnected { .. }))
+    });
     assert!(matches!(evs[0], LinkEvent::Ssl(ref m) if m.timestamp == 3));
     assert!(!l.status()[0].connected);
 }
@@ -120,22 +192,75 @@ fn a_new_connection_replaces_a_silent_old_one() {
     old.write_all(msgs[0]).unwrap();
     collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
     let mut new = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Connected { connection: 2, .. })));
-    assert!(evs.iter().any(|e| matches!(e, LinkEvent::Disconnected { connection: 1, .. })));
+    // The silent old connection yields after one read timeout.
+    let evs = collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Disconnected { connection: 1, .. }))
+    });
+    assert!(evs
+        .iter()
+        .any(|e| matches!(e, LinkEvent::Connected { connection: 2, .. })));
     // The old socket is drained, not parsed, and not closed by us.
     old.write_all(msgs[1]).unwrap();
     new.write_all(msgs[5]).unwrap();
     let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
-    let ts: Vec<u64> = evs.iter().filter_map(|e| if let LinkEvent::Sst(m) = e { Some(m.timestamp) } else { None }).collect();
+    let ts: Vec<u64> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Sst(m) = e {
+                Some(m.timestamp)
+            } else {
+                None
+            }
+        })
+        .collect();
     assert_eq!(ts, vec![6]);
     old.write_all(msgs[2]).unwrap(); // still writable: the listener did not close it
     assert_eq!(l.status()[1].connections, 2);
 }
 
 #[test]
+fn an_old_connections_last_messages_come_before_the_new_ones() {
+    let l = Listener::start(ephemeral()).unwrap();
+    let port = l.port(Stream::Sst).unwrap();
+    let sst = read("caller_only", "sst.json");
+    let msgs = messages(&sst);
+    // The old ODAS writes 300 messages and dies; the new one connects at once and writes 10.
+    let mut old = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    for m in &msgs[..300] {
+        old.write_all(m).unwrap();
+    }
+    drop(old);
+    let mut new = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    for m in &msgs[..10] {
+        new.write_all(m).unwrap();
+    }
+    let evs = collect(&l, |e| {
+        e.iter().filter(|e| matches!(e, LinkEvent::Sst(_))).count() == 310
+    });
+    let ts: Vec<u64> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Sst(m) = e {
+                Some(m.timestamp)
+            } else {
+                None
+            }
+        })
+        .collect();
+    assert_eq!(ts, (1..=300).chain(1..=10).collect::<Vec<_>>());
+}
+
+#[test]
 fn a_taken_port_is_an_error_naming_it() {
     let a = Listener::start(ephemeral()).unwrap();
-    let cfg = ListenerConfig { ssl_port: a.port(Stream::Ssl), sst_port: None, separated_port: None, postfiltered_port: None, ..Default::default() };
+    let cfg = ListenerConfig {
+        ssl_port: a.port(Stream::Ssl),
+        sst_port: None,
+        separated_port: None,
+        postfiltered_port: None,
+        ..Default::default()
+    };
     let err = Listener::start(cfg).err().unwrap().to_string();
     assert!(err.contains("ssl port"), "{err}");
 }

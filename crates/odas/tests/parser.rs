@@ -19,7 +19,10 @@ fn feed_chunks(kind: StreamKind, data: &[u8], cuts: &[usize]) -> Vec<ParseEvent>
 }
 
 fn messages(events: &[ParseEvent]) -> Vec<Message> {
-    events.iter().filter_map(|e| e.as_ref().ok().cloned()).collect()
+    events
+        .iter()
+        .filter_map(|e| e.as_ref().ok().cloned())
+        .collect()
 }
 
 fn errors(events: &[ParseEvent]) -> Vec<&OdasError> {
@@ -42,7 +45,11 @@ fn whole_capture_files_parse_without_errors() {
         for (file, kind) in [("ssl.json", StreamKind::Ssl), ("sst.json", StreamKind::Sst)] {
             let ev = parse_all(kind, 64 * 1024, &read(name, file));
             assert!(errors(&ev).is_empty(), "{name}/{file}: {:?}", errors(&ev));
-            assert_eq!(timestamps(&ev), (1..=1501).collect::<Vec<_>>(), "{name}/{file}");
+            assert_eq!(
+                timestamps(&ev),
+                (1..=1501).collect::<Vec<_>>(),
+                "{name}/{file}"
+            );
         }
     }
 }
@@ -50,10 +57,15 @@ fn whole_capture_files_parse_without_errors() {
 #[test]
 fn values_match_the_text() {
     let ev = parse_all(StreamKind::Ssl, 1 << 16, ssl(7).as_bytes());
-    let Ok(Message::Ssl(m)) = &ev[0] else { panic!("{ev:?}") };
+    let Ok(Message::Ssl(m)) = &ev[0] else {
+        panic!("{ev:?}")
+    };
     assert_eq!(m.timestamp, 7);
     assert_eq!(m.pots[0].x, 0.1);
-    assert!(m.pots[0].y == 0.0 && m.pots[0].y.is_sign_negative(), "-0.000 keeps its sign");
+    assert!(
+        m.pots[0].y == 0.0 && m.pots[0].y.is_sign_negative(),
+        "-0.000 keeps its sign"
+    );
     assert_eq!(m.pots[0].energy, 0.007);
     assert_eq!(m.pots[1].z, 0.707);
 }
@@ -71,7 +83,10 @@ fn tolerates_whitespace_exponents_and_unknown_fields() {
     let ms = messages(&ev);
     assert_eq!(ms.len(), 3);
     let Message::Ssl(a) = &ms[0] else { panic!() };
-    assert_eq!((a.pots[0].x, a.pots[0].y, a.pots[0].z, a.pots[0].energy), (0.001, -25.0, 0.5, 1.0));
+    assert_eq!(
+        (a.pots[0].x, a.pots[0].y, a.pots[0].z, a.pots[0].energy),
+        (0.001, -25.0, 0.5, 1.0)
+    );
     let Message::Ssl(b) = &ms[1] else { panic!() };
     assert_eq!(b.pots[0].energy, 0.25);
     assert!(b.pots[0].x.is_sign_negative());
@@ -80,11 +95,43 @@ fn tolerates_whitespace_exponents_and_unknown_fields() {
 }
 
 #[test]
+fn whitespace_variants_of_real_captures_parse_the_same() {
+    for (file, kind) in [("ssl.json", StreamKind::Ssl), ("sst.json", StreamKind::Sst)] {
+        let data = read("caller_vs_speaker", file);
+        let expect = reference(kind, &data);
+        let text = String::from_utf8(data).unwrap();
+        let variants = [
+            text.replace(", ", ",\t"),
+            text.replace(": ", ":"),
+            text.replace('\n', "\r\n"),
+            text.replace("{ ", "{").replace(" }", "}"),
+            text.replace("    ", ""),
+            text.replace("}\n{", "}{"),
+        ];
+        for (k, v) in variants.iter().enumerate() {
+            let ev = parse_all(kind, 64 * 1024, v.as_bytes());
+            assert!(errors(&ev).is_empty(), "{file} variant {k}");
+            assert_eq!(messages(&ev), expect, "{file} variant {k}");
+        }
+    }
+}
+
+#[test]
 fn numbers_round_trip_exactly() {
-    for v in ["0.123", "-0.999", "123456789.125", "1.7976931348623157e308", "5e-324", "0.1234567890123456789012", "12345678901234567890"] {
+    for v in [
+        "0.123",
+        "-0.999",
+        "123456789.125",
+        "1.7976931348623157e308",
+        "5e-324",
+        "0.1234567890123456789012",
+        "12345678901234567890",
+    ] {
         let text = format!("{{\"timeStamp\":1,\"src\":[{{\"x\":{v},\"y\":0,\"z\":0,\"E\":0}}]}}");
         let ev = parse_all(StreamKind::Ssl, 1 << 16, text.as_bytes());
-        let Ok(Message::Ssl(m)) = &ev[0] else { panic!("{v}: {ev:?}") };
+        let Ok(Message::Ssl(m)) = &ev[0] else {
+            panic!("{v}: {ev:?}")
+        };
         assert_eq!(m.pots[0].x, v.parse::<f64>().unwrap(), "{v}");
     }
 }
@@ -93,7 +140,9 @@ fn numbers_round_trip_exactly() {
 fn sst_slots_parse_with_tags_and_ids() {
     let data = read("caller_vs_speaker", "sst.json");
     let ev = parse_all(StreamKind::Sst, 1 << 16, &data);
-    let Ok(Message::Sst(m)) = &ev[700] else { panic!() };
+    let Ok(Message::Sst(m)) = &ev[700] else {
+        panic!()
+    };
     assert_eq!(m.timestamp, 701);
     assert_eq!(m.track_ids(), vec![6, 7, 9, 0]);
     assert_eq!(m.slots[0].tag, "dynamic");
@@ -120,7 +169,11 @@ fn truncation_inside_a_string_resyncs() {
     let ev = parse_all(StreamKind::Sst, 1 << 16, text.as_bytes());
     assert_eq!(timestamps(&ev), vec![2]);
     assert_eq!(errors(&ev).len(), 1);
-    assert!(errors(&ev)[0].to_string().contains("control byte 0x0a"), "{}", errors(&ev)[0]);
+    assert!(
+        errors(&ev)[0].to_string().contains("control byte 0x0a"),
+        "{}",
+        errors(&ev)[0]
+    );
 }
 
 #[test]
@@ -129,7 +182,26 @@ fn stream_ending_inside_a_message_is_reported() {
     let ev = parse_all(StreamKind::Ssl, 1 << 16, text.as_bytes());
     assert_eq!(timestamps(&ev), vec![1]);
     let errs = errors(&ev);
-    assert!(matches!(errs[..], [OdasError::Truncated { offset, .. }] if *offset == ssl(1).len() as u64), "{errs:?}");
+    assert!(
+        matches!(errs[..], [OdasError::Truncated { offset, .. }] if *offset == ssl(1).len() as u64),
+        "{errs:?}"
+    );
+}
+
+#[test]
+fn an_unclosed_bad_message_is_the_same_error_in_any_chunking() {
+    let text = b"{\"timeStamp\": 1, \"src\": [ x";
+    let cuts: Vec<usize> = (1..text.len()).collect();
+    let a: Vec<String> = feed_chunks(StreamKind::Ssl, text, &cuts)
+        .iter()
+        .map(|e| e.as_ref().unwrap_err().to_string())
+        .collect();
+    let b: Vec<String> = feed_chunks(StreamKind::Ssl, text, &[])
+        .iter()
+        .map(|e| e.as_ref().unwrap_err().to_string())
+        .collect();
+    assert_eq!(a, b);
+    assert!(a[0].contains("byte 26"), "{a:?}");
 }
 
 #[test]
@@ -140,7 +212,9 @@ fn garbage_between_objects_is_one_error_per_run() {
     assert_eq!(timestamps(&ev), vec![1, 2, 3]);
     let errs = errors(&ev);
     assert_eq!(errs.len(), 2, "{errs:?}");
-    assert!(matches!(errs[0], OdasError::Garbage { offset, byte: b'g' } if *offset == ssl(1).len() as u64));
+    assert!(
+        matches!(errs[0], OdasError::Garbage { offset, byte: b'g' } if *offset == ssl(1).len() as u64)
+    );
 }
 
 #[test]
@@ -163,7 +237,10 @@ fn a_one_mebibyte_object_is_capped_and_skipped() {
     assert!(peak <= 64 * 1024 + 4096, "buffered {peak} bytes");
     assert_eq!(timestamps(&out), vec![1, 3]);
     let errs = errors(&out);
-    assert!(matches!(errs[..], [OdasError::MessageTooLarge { offset, cap: 65536 }] if *offset == ssl(1).len() as u64), "{errs:?}");
+    assert!(
+        matches!(errs[..], [OdasError::MessageTooLarge { offset, cap: 65536 }] if *offset == ssl(1).len() as u64),
+        "{errs:?}"
+    );
     // In one piece, too.
     let ev = parse_all(StreamKind::Ssl, 64 * 1024, text.as_bytes());
     assert_eq!(timestamps(&ev), vec![1, 3]);
@@ -172,7 +249,13 @@ fn a_one_mebibyte_object_is_capped_and_skipped() {
 
 #[test]
 fn non_numeric_fields_are_errors_naming_the_field() {
-    for (bad, field) in [("\"abc\"", "src[1].y"), ("nan", "src[1].y"), ("-nan", "src[1].y"), ("0.5x", "src[1].y"), ("true", "src[1].y")] {
+    for (bad, field) in [
+        ("\"abc\"", "src[1].y"),
+        ("nan", "src[1].y"),
+        ("-nan", "src[1].y"),
+        ("0.5x", "src[1].y"),
+        ("true", "src[1].y"),
+    ] {
         let msg = ssl(2).replace("\"y\": 0.500", &format!("\"y\": {bad}"));
         let text = format!("{}{msg}{}", ssl(1), ssl(3));
         let ev = parse_all(StreamKind::Ssl, 1 << 16, text.as_bytes());
@@ -186,7 +269,12 @@ fn non_numeric_fields_are_errors_naming_the_field() {
         let off = errs[0].offset().unwrap();
         assert!((pos..pos + bad.len() as u64).contains(&off), "{bad}: {s}");
     }
-    let text = format!("{}{}{}", ssl(1), ssl(2).replace("\"timeStamp\": 2", "\"timeStamp\": -2"), ssl(3));
+    let text = format!(
+        "{}{}{}",
+        ssl(1),
+        ssl(2).replace("\"timeStamp\": 2", "\"timeStamp\": -2"),
+        ssl(3)
+    );
     let ev = parse_all(StreamKind::Ssl, 1 << 16, text.as_bytes());
     assert_eq!(timestamps(&ev), vec![1, 3]);
     assert!(errors(&ev)[0].to_string().contains("timeStamp"));
@@ -200,8 +288,16 @@ fn missing_fields_are_errors() {
     for (kind, bad, what) in [
         (StreamKind::Ssl, no_src.to_string(), "missing field `src`"),
         (StreamKind::Ssl, no_e, "src[1]: missing field `E`"),
-        (StreamKind::Sst, no_id.to_string(), "src[0]: missing field `id`"),
-        (StreamKind::Ssl, "{\n    \"src\": []\n}\n".to_string(), "missing field `timeStamp`"),
+        (
+            StreamKind::Sst,
+            no_id.to_string(),
+            "src[0]: missing field `id`",
+        ),
+        (
+            StreamKind::Ssl,
+            "{\n    \"src\": []\n}\n".to_string(),
+            "missing field `timeStamp`",
+        ),
     ] {
         let ok = |ts: u64| match kind {
             StreamKind::Ssl => ssl(ts),
@@ -214,9 +310,16 @@ fn missing_fields_are_errors() {
         assert_eq!(errs.len(), 1, "{what}: {errs:?}");
         assert!(errs[0].to_string().contains(what), "{}", errs[0]);
         // Missing entry fields point at the entry's '{', missing message fields at the message.
-        let entry = what.strip_prefix("src[").map(|r| r[..1].parse::<usize>().unwrap());
+        let entry = what
+            .strip_prefix("src[")
+            .map(|r| r[..1].parse::<usize>().unwrap());
         let within = entry.map_or(0, |k| bad.match_indices("        {").nth(k).unwrap().0 + 8);
-        assert_eq!(errs[0].offset(), Some((ok(1).len() + within) as u64), "{}", errs[0]);
+        assert_eq!(
+            errs[0].offset(),
+            Some((ok(1).len() + within) as u64),
+            "{}",
+            errs[0]
+        );
     }
 }
 

@@ -1,6 +1,6 @@
 //! Python exception classes for the Rust cores (one class per core error enum, polars style).
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::PyErr;
 create_exception!(
     _core,
@@ -8,6 +8,18 @@ create_exception!(
     PyValueError,
     "Invalid BEV field configuration or input (bev_field::FieldError)."
 );
+
+create_exception!(
+    _core,
+    OdasError,
+    PyException,
+    "ODAS link error (odas::OdasError): bad config, unreadable capture, socket failure; the message names the value, field or byte offset."
+);
+
+/// Map the odas core's error enum to its Python class.
+pub fn odas_err(e: odas::OdasError) -> PyErr {
+    OdasError::new_err(e.to_string())
+}
 
 /// Map the field core's error enum to its Python class; the message names the field and value.
 pub fn field_err(e: bev_field::FieldError) -> PyErr {

@@ -15,6 +15,7 @@ TARGETS: dict[str, str] = {
     "field": "acousticdiffusion.bench.field",
     "recognizer": "acousticdiffusion.bench.recognizer",
     "planners": "acousticdiffusion.bench.planners",
+    "odas": "acousticdiffusion.bench.odas",
 }
 
 

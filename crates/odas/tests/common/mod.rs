@@ -1,7 +1,12 @@
 #![allow(dead_code)]
 use std::path::PathBuf;
 
-pub const SCENES: [&str; 4] = ["caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller"];
+pub const SCENES: [&str; 4] = [
+    "caller_only",
+    "caller_vs_phone",
+    "caller_vs_speaker",
+    "rotating_caller",
+];
 
 /// The real ODAS captures: `$AD_ODAS_CAPTURES`, else `<repo>/../shared/odas-captures`.
 pub fn captures_dir() -> PathBuf {
@@ -9,7 +14,11 @@ pub fn captures_dir() -> PathBuf {
         Some(d) => PathBuf::from(d),
         None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/odas-captures"),
     };
-    assert!(dir.join("caller_only/sst.json").is_file(), "ODAS captures not found at {} (set AD_ODAS_CAPTURES)", dir.display());
+    assert!(
+        dir.join("caller_only/sst.json").is_file(),
+        "ODAS captures not found at {} (set AD_ODAS_CAPTURES)",
+        dir.display()
+    );
     dir
 }
 

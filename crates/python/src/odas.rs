@@ -1,0 +1,801 @@
+//! Bindings of `odas`: `read_odas_capture`, `parse_odas`, `OdasStreamParser`, `OdasListener`.
+//!
+//! Messages cross into Python as dicts of numpy arrays (one dict per event); the typed Python API
+//! in `acousticdiffusion.odas` wraps them in dataclasses.
+use std::time::{Duration, Instant};
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::IntoPyArray;
+use odas::{
+    AudioHop, BaseFrame, CaptureOptions, Extrinsic, LinkEvent, Listener, ListenerConfig, Message,
+    OdasConfig, ParseEvent, SampleFormat, SslMessage, SstMessage, Stream, StreamKind, StreamParser,
+    StreamStatus, TrackAudio,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::{odas_err, OdasError};
+
+const CONFIG_KEYS: &str =
+    "hop_size, sample_rate, max_message_bytes, extrinsic, near_vertical_elevation, min_activity, min_energy";
+
+/// The core config from a dict of keyword values (missing keys keep the defaults).
+fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
+    let mut cfg = OdasConfig::default();
+    let Some(d) = config else { return Ok(cfg) };
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let bad = |e: PyErr| OdasError::new_err(format!("config key `{key}` = {v}: {e}"));
+        match key.as_str() {
+            "hop_size" => cfg.hop_size = v.extract().map_err(bad)?,
+            "sample_rate" => cfg.sample_rate = v.extract().map_err(bad)?,
+            "max_message_bytes" => cfg.max_message_bytes = v.extract().map_err(bad)?,
+            "near_vertical_elevation" => cfg.near_vertical_elevation = v.extract().map_err(bad)?,
+            "min_activity" => cfg.min_activity = v.extract().map_err(bad)?,
+            "min_energy" => cfg.min_energy = v.extract().map_err(bad)?,
+            "extrinsic" => {
+                let (tx, ty, tz, roll, pitch, yaw): (f64, f64, f64, f64, f64, f64) =
+                    v.extract().map_err(bad)?;
+                cfg.extrinsic = Extrinsic {
+                    translation: [tx, ty, tz],
+                    roll,
+                    pitch,
+                    yaw,
+                };
+            }
+            _ => {
+                return Err(OdasError::new_err(format!(
+                    "unknown config key `{key}` (known: {CONFIG_KEYS})"
+                )))
+            }
+        }
+    }
+    cfg.validate().map_err(odas_err)?;
+    Ok(cfg)
+}
+
+fn stream_kind(kind: &str) -> PyResult<StreamKind> {
+    match kind {
+        "ssl" => Ok(StreamKind::Ssl),
+        "sst" => Ok(StreamKind::Sst),
+        _ => Err(OdasError::new_err(format!(
+            "kind = {kind:?}: must be \"ssl\" or \"sst\""
+        ))),
+    }
+}
+
+fn sample_format(bits: u32) -> PyResult<SampleFormat> {
+    SampleFormat::from_bits(bits).map_err(odas_err)
+}
+
+/// Per-direction derived values: azimuth, elevation (NaN for a zero vector), near-vertical.
+fn bearings(
+    cfg: &OdasConfig,
+    xyz: impl Iterator<Item = (f64, f64, f64)>,
+) -> (Vec<f64>, Vec<f64>, Vec<bool>) {
+    let (mut az, mut el, mut nv) = (Vec::new(), Vec::new(), Vec::new());
+    let frame = cfg.base_frame();
+    for (x, y, z) in xyz {
+        match frame.bearing(x, y, z) {
+            Some(b) => {
+                az.push(b.azimuth);
+                el.push(b.elevation);
+                nv.push(b.near_vertical);
+            }
+            None => {
+                az.push(f64::NAN);
+                el.push(f64::NAN);
+                nv.push(false);
+            }
+        }
+    }
+    (az, el, nv)
+}
+
+fn arr2<T: numpy::Element>(
+    py: Python<'_>,
+    rows: usize,
+    cols: usize,
+    v: Vec<T>,
+) -> Bound<'_, PyAny> {
+    Array2::from_shape_vec((rows, cols), v)
+        .expect("rows x cols")
+        .into_pyarray(py)
+        .into_any()
+}
+
+fn arr3<T: numpy::Element>(
+    py: Python<'_>,
+    shape: (usize, usize, usize),
+    v: Vec<T>,
+) -> Bound<'_, PyAny> {
+    Array3::from_shape_vec(shape, v)
+        .expect("shape")
+        .into_pyarray(py)
+        .into_any()
+}
+
+/// Writes the derived values of one direction into slot `o` of the output arrays.
+#[inline]
+fn put_bearing(
+    frame: &BaseFrame,
+    (x, y, z): (f64, f64, f64),
+    o: usize,
+    az: &mut [f64],
+    el: &mut [f64],
+    nv: &mut [bool],
+) {
+    if let Some(b) = frame.bearing(x, y, z) {
+        (az[o], el[o], nv[o]) = (b.azimuth, b.elevation, b.near_vertical);
+    }
+}
+
+/// SSL messages as arrays: timestamp (N,), t (N,), count (N,), pots (N, P, 4) = x, y, z, E
+/// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive (N, P).
+fn ssl_arrays<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    msgs: &[SslMessage],
+    derive: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = msgs.len();
+    let p = msgs.iter().map(|m| m.pots.len()).max().unwrap_or(0);
+    let mut pots = vec![f64::NAN; n * p * 4];
+    let mut inactive = vec![true; n * p];
+    let (mut az, mut el, mut nv) = (
+        vec![f64::NAN; n * p],
+        vec![f64::NAN; n * p],
+        vec![false; n * p],
+    );
+    let frame = cfg.base_frame();
+    for (i, m) in msgs.iter().enumerate() {
+        for (k, q) in m.pots.iter().enumerate() {
+            let o = i * p + k;
+            pots[o * 4..o * 4 + 4].copy_from_slice(&[q.x, q.y, q.z, q.energy]);
+            inactive[o] = cfg.pot_inactive(q);
+            if derive {
+                put_bearing(&frame, (q.x, q.y, q.z), o, &mut az, &mut el, &mut nv);
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    d.set_item(
+        "t",
+        msgs.iter()
+            .map(|m| cfg.time_of(m.timestamp))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "timestamp",
+        msgs.iter()
+            .map(|m| m.timestamp as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "count",
+        msgs.iter()
+            .map(|m| m.pots.len() as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item("pots", arr3(py, (n, p, 4), pots))?;
+    if derive {
+        d.set_item("azimuth", arr2(py, n, p, az))?;
+        d.set_item("elevation", arr2(py, n, p, el))?;
+        d.set_item("near_vertical", arr2(py, n, p, nv))?;
+        d.set_item("inactive", arr2(py, n, p, inactive))?;
+    }
+    Ok(d)
+}
+
+/// SST messages as arrays: timestamp, t, count (N,), id (N, S) (0 = empty), tag_code (N, S) into
+/// tag_names (the distinct tags, "" first),
+/// xyz (N, S, 3), activity (N, S), azimuth/elevation (N, S), near_vertical/inactive (N, S).
+fn sst_arrays<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    msgs: &[SstMessage],
+    derive: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = msgs.len();
+    let s = msgs.iter().map(|m| m.slots.len()).max().unwrap_or(0);
+    let mut ids = vec![0i64; n * s];
+    let mut xyz = vec![f64::NAN; n * s * 3];
+    let mut act = vec![f64::NAN; n * s];
+    let mut inactive = vec![true; n * s];
+    let (mut az, mut el, mut nv) = (
+        vec![f64::NAN; n * s],
+        vec![f64::NAN; n * s],
+        vec![false; n * s],
+    );
+    let frame = cfg.base_frame();
+    // Tags repeat ("" and "dynamic"): a code per slot into the list of distinct tags.
+    let mut names: Vec<&str> = vec![""];
+    let mut codes = vec![0i64; n * s];
+    for (i, m) in msgs.iter().enumerate() {
+        for (k, q) in m.slots.iter().enumerate() {
+            let o = i * s + k;
+            ids[o] = q.id as i64;
+            xyz[o * 3..o * 3 + 3].copy_from_slice(&[q.x, q.y, q.z]);
+            act[o] = q.activity;
+            inactive[o] = cfg.slot_inactive(q);
+            if derive {
+                put_bearing(&frame, (q.x, q.y, q.z), o, &mut az, &mut el, &mut nv);
+            }
+            let tag = q.tag.as_str();
+            codes[o] = match names.iter().position(|t| t.as_bytes() == tag.as_bytes()) {
+                Some(c) => c as i64,
+                None => {
+                    names.push(tag);
+                    (names.len() - 1) as i64
+                }
+            };
+        }
+    }
+    let d = PyDict::new(py);
+    d.set_item(
+        "t",
+        msgs.iter()
+            .map(|m| cfg.time_of(m.timestamp))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "timestamp",
+        msgs.iter()
+            .map(|m| m.timestamp as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "count",
+        msgs.iter()
+            .map(|m| m.slots.len() as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item("id", arr2(py, n, s, ids))?;
+    d.set_item("tag_code", arr2(py, n, s, codes))?;
+    d.set_item("tag_names", names)?;
+    d.set_item("xyz", arr3(py, (n, s, 3), xyz))?;
+    d.set_item("activity", arr2(py, n, s, act))?;
+    if derive {
+        d.set_item("azimuth", arr2(py, n, s, az))?;
+        d.set_item("elevation", arr2(py, n, s, el))?;
+        d.set_item("near_vertical", arr2(py, n, s, nv))?;
+        d.set_item("inactive", arr2(py, n, s, inactive))?;
+    }
+    Ok(d)
+}
+
+fn error_tuple(e: &odas::OdasError) -> (Option<u64>, String) {
+    (e.offset(), e.to_string())
+}
+
+/// Reads a capture folder (`ssl.json`, `sst.json`, `separated.raw`; any may be missing).
+///
+/// Returns {"ssl": dict | None, "sst": dict | None, "audio": dict | None, "errors": [(file, offset,
+/// message)]}; audio = {"samples": float32 (H, C, hop), "track_ids": int64 (H, C), "timestamp": (H,)}.
+#[pyfunction]
+#[pyo3(signature = (path, *, channels=None, sample_bits=16, config=None))]
+fn read_odas_capture<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    channels: Option<usize>,
+    sample_bits: u32,
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = odas_config(config)?;
+    let opts = CaptureOptions {
+        config: cfg.clone(),
+        channels,
+        format: sample_format(sample_bits)?,
+    };
+    let cap = py
+        .detach(|| odas::read_capture(&path, &opts))
+        .map_err(odas_err)?;
+    let d = PyDict::new(py);
+    let has = |f: &str| path.join(f).is_file();
+    d.set_item(
+        "ssl",
+        if has("ssl.json") {
+            Some(ssl_arrays(py, &cfg, &cap.ssl, true)?)
+        } else {
+            None
+        },
+    )?;
+    d.set_item(
+        "sst",
+        if has("sst.json") {
+            Some(sst_arrays(py, &cfg, &cap.sst, true)?)
+        } else {
+            None
+        },
+    )?;
+    match cap.audio {
+        Some(a) => {
+            let ad = PyDict::new(py);
+            ad.set_item(
+                "samples",
+                arr3(py, (a.hops, a.channels, a.hop_size), a.samples),
+            )?;
+            ad.set_item(
+                "track_ids",
+                arr2(
+                    py,
+                    a.hops,
+                    a.channels,
+                    a.track_ids.into_iter().map(|v| v as i64).collect(),
+                ),
+            )?;
+            ad.set_item(
+                "timestamp",
+                (1..=a.hops as i64).collect::<Vec<_>>().into_pyarray(py),
+            )?;
+            d.set_item("audio", ad)?;
+        }
+        None => d.set_item("audio", py.None())?,
+    }
+    let errors: Vec<(&str, Option<u64>, String)> = cap
+        .errors
+        .iter()
+        .map(|e| {
+            let (o, m) = error_tuple(&e.error);
+            (e.file, o, m)
+        })
+        .collect();
+    d.set_item("errors", errors)?;
+    Ok(d)
+}
+
+/// Parses a whole byte buffer of one stream; returns {"messages": dict of arrays, "errors":
+/// [(offset, message)]}. `derive=False` leaves out azimuth, elevation, near_vertical, inactive.
+#[pyfunction]
+#[pyo3(signature = (data, kind, *, derive=true, config=None))]
+fn parse_odas<'py>(
+    py: Python<'py>,
+    data: &[u8],
+    kind: &str,
+    derive: bool,
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = odas_config(config)?;
+    let kind = stream_kind(kind)?;
+    let cap = cfg.max_message_bytes;
+    let events = py.detach(|| odas::parse_all(kind, cap, data));
+    events_to_arrays(py, &cfg, kind, events, derive)
+}
+
+fn events_to_arrays<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    kind: StreamKind,
+    events: Vec<ParseEvent>,
+    derive: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (mut ssl, mut sst, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+    for ev in events {
+        match ev {
+            Ok(Message::Ssl(m)) => ssl.push(m),
+            Ok(Message::Sst(m)) => sst.push(m),
+            Err(e) => errors.push(error_tuple(&e)),
+        }
+    }
+    let d = PyDict::new(py);
+    match kind {
+        StreamKind::Ssl => d.set_item("messages", ssl_arrays(py, cfg, &ssl, derive)?)?,
+        StreamKind::Sst => d.set_item("messages", sst_arrays(py, cfg, &sst, derive)?)?,
+    }
+    d.set_item("errors", errors)?;
+    Ok(d)
+}
+
+// --- events as dicts --------------------------------------------------------------------------
+
+fn ssl_event<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    m: &SslMessage,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type", "ssl")?;
+    d.set_item("timestamp", m.timestamp)?;
+    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let p = m.pots.len();
+    let pots: Vec<f64> = m
+        .pots
+        .iter()
+        .flat_map(|q| [q.x, q.y, q.z, q.energy])
+        .collect();
+    d.set_item("pots", arr2(py, p, 4, pots))?;
+    let (az, el, nv) = bearings(cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)));
+    d.set_item("azimuth", az.into_pyarray(py))?;
+    d.set_item("elevation", el.into_pyarray(py))?;
+    d.set_item("near_vertical", nv.into_pyarray(py))?;
+    d.set_item(
+        "inactive",
+        m.pots
+            .iter()
+            .map(|q| cfg.pot_inactive(q))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+fn sst_event<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    m: &SstMessage,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type", "sst")?;
+    d.set_item("timestamp", m.timestamp)?;
+    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let s = m.slots.len();
+    d.set_item(
+        "id",
+        m.slots
+            .iter()
+            .map(|q| q.id as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "tag",
+        m.slots.iter().map(|q| q.tag.as_str()).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "xyz",
+        arr2(
+            py,
+            s,
+            3,
+            m.slots.iter().flat_map(|q| [q.x, q.y, q.z]).collect(),
+        ),
+    )?;
+    d.set_item(
+        "activity",
+        m.slots
+            .iter()
+            .map(|q| q.activity)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    let (az, el, nv) = bearings(cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)));
+    d.set_item("azimuth", az.into_pyarray(py))?;
+    d.set_item("elevation", el.into_pyarray(py))?;
+    d.set_item("near_vertical", nv.into_pyarray(py))?;
+    d.set_item(
+        "inactive",
+        m.slots
+            .iter()
+            .map(|q| cfg.slot_inactive(q))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+fn audio_event<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    stream: Stream,
+    a: TrackAudio,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let AudioHop {
+        hop_index,
+        channels,
+        hop_size,
+        samples,
+    } = a.hop;
+    d.set_item("type", "audio")?;
+    d.set_item("stream", stream.name())?;
+    d.set_item("hop_index", hop_index)?;
+    d.set_item("timestamp", hop_index + 1)?;
+    d.set_item("t", cfg.time_of(hop_index + 1))?;
+    d.set_item("samples", arr2(py, channels, hop_size, samples))?;
+    match a.track_ids {
+        Some(ids) => d.set_item(
+            "track_ids",
+            Array1::from_vec(ids.into_iter().map(|v| v as i64).collect()).into_pyarray(py),
+        )?,
+        None => d.set_item("track_ids", py.None())?,
+    }
+    Ok(d)
+}
+
+fn parse_event<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    ev: ParseEvent,
+) -> PyResult<Bound<'py, PyDict>> {
+    match ev {
+        Ok(Message::Ssl(m)) => ssl_event(py, cfg, &m),
+        Ok(Message::Sst(m)) => sst_event(py, cfg, &m),
+        Err(e) => {
+            let d = PyDict::new(py);
+            d.set_item("type", "error")?;
+            d.set_item("offset", e.offset())?;
+            d.set_item("message", e.to_string())?;
+            Ok(d)
+        }
+    }
+}
+
+fn connection_dict<'py>(
+    py: Python<'py>,
+    kind: &str,
+    stream: Stream,
+    connection: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type", kind)?;
+    d.set_item("stream", stream.name())?;
+    d.set_item("connection", connection)?;
+    Ok(d)
+}
+
+fn link_event<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    ev: LinkEvent,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = match ev {
+        LinkEvent::Ssl(m) => return ssl_event(py, cfg, &m),
+        LinkEvent::Sst(m) => return sst_event(py, cfg, &m),
+        LinkEvent::Audio { stream, audio } => return audio_event(py, cfg, stream, audio),
+        LinkEvent::Connected {
+            stream,
+            connection,
+            peer,
+        } => {
+            let d = connection_dict(py, "connected", stream, connection)?;
+            d.set_item("peer", peer)?;
+            d
+        }
+        LinkEvent::Disconnected {
+            stream,
+            connection,
+            reason,
+        } => {
+            let d = connection_dict(py, "disconnected", stream, connection)?;
+            d.set_item("reason", reason)?;
+            d
+        }
+        LinkEvent::Error {
+            stream,
+            connection,
+            error,
+        } => {
+            let d = connection_dict(py, "error", stream, connection)?;
+            d.set_item("offset", error.offset())?;
+            d.set_item("message", error.to_string())?;
+            d
+        }
+    };
+    Ok(d)
+}
+
+/// Incremental parser for one ODAS JSON stream: `feed(bytes)` returns the event dicts completed.
+#[pyclass(name = "OdasStreamParser", module = "acousticdiffusion._core")]
+pub struct PyStreamParser {
+    inner: StreamParser,
+    cfg: OdasConfig,
+}
+
+#[pymethods]
+impl PyStreamParser {
+    #[new]
+    #[pyo3(signature = (kind, *, config=None))]
+    fn new(kind: &str, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let cfg = odas_config(config)?;
+        Ok(PyStreamParser {
+            inner: StreamParser::with_cap(stream_kind(kind)?, cfg.max_message_bytes),
+            cfg,
+        })
+    }
+
+    /// Feeds one chunk; returns the messages and error events it completed.
+    fn feed<'py>(&mut self, py: Python<'py>, data: &[u8]) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let mut out = Vec::new();
+        self.inner.feed(data, &mut out);
+        out.into_iter()
+            .map(|e| parse_event(py, &self.cfg, e))
+            .collect()
+    }
+
+    /// Ends the stream (a message left open becomes an error event).
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let mut out = Vec::new();
+        self.inner.finish(&mut out);
+        out.into_iter()
+            .map(|e| parse_event(py, &self.cfg, e))
+            .collect()
+    }
+
+    #[getter]
+    fn bytes_fed(&self) -> u64 {
+        self.inner.bytes_fed()
+    }
+
+    #[getter]
+    fn buffered(&self) -> usize {
+        self.inner.buffered()
+    }
+}
+
+fn stream_by_name(name: &str) -> PyResult<Stream> {
+    Stream::ALL
+        .into_iter()
+        .find(|s| s.name() == name)
+        .ok_or_else(|| {
+            OdasError::new_err(format!(
+                "stream = {name:?}: must be ssl, sst, separated or postfiltered"
+            ))
+        })
+}
+
+fn status_dict<'py>(py: Python<'py>, s: &StreamStatus) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("stream", s.stream.name())?;
+    d.set_item("port", s.port)?;
+    d.set_item("connected", s.connected)?;
+    d.set_item("peer", s.peer.clone())?;
+    d.set_item("connections", s.connections)?;
+    d.set_item("bytes", s.bytes)?;
+    d.set_item("messages", s.messages)?;
+    d.set_item("errors", s.errors)?;
+    Ok(d)
+}
+
+/// The TCP server ODAS connects to. Ports: None disables a stream, 0 picks a free one.
+#[pyclass(name = "OdasListener", module = "acousticdiffusion._core")]
+pub struct PyListener {
+    inner: Option<Listener>,
+    cfg: OdasConfig,
+}
+
+impl PyListener {
+    fn get(&self) -> PyResult<&Listener> {
+        self.inner
+            .as_ref()
+            .ok_or_else(|| OdasError::new_err("the listener is closed"))
+    }
+}
+
+#[pymethods]
+impl PyListener {
+    #[new]
+    #[pyo3(signature = (*, host="127.0.0.1".to_string(), ssl_port=Some(9001), sst_port=Some(9000), separated_port=Some(10000),
+        postfiltered_port=Some(10010), channels=4, sample_bits=16, queue_capacity=8192, join_window=1024, config=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        host: String,
+        ssl_port: Option<u16>,
+        sst_port: Option<u16>,
+        separated_port: Option<u16>,
+        postfiltered_port: Option<u16>,
+        channels: usize,
+        sample_bits: u32,
+        queue_capacity: usize,
+        join_window: usize,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let cfg = odas_config(config)?;
+        let lc = ListenerConfig {
+            host,
+            ssl_port,
+            sst_port,
+            separated_port,
+            postfiltered_port,
+            channels,
+            format: sample_format(sample_bits)?,
+            odas: cfg.clone(),
+            queue_capacity,
+            join_window,
+        };
+        let inner = py.detach(|| Listener::start(lc)).map_err(odas_err)?;
+        Ok(PyListener {
+            inner: Some(inner),
+            cfg,
+        })
+    }
+
+    /// The bound port of a stream ("ssl", "sst", "separated", "postfiltered"); None if disabled.
+    fn port(&self, stream: &str) -> PyResult<Option<u16>> {
+        Ok(self.get()?.port(stream_by_name(stream)?))
+    }
+
+    /// The next event dict, waiting up to `timeout` seconds (None: until one comes). The GIL is
+    /// released while waiting and Ctrl-C is honoured. Returns None on timeout.
+    #[pyo3(signature = (timeout=None))]
+    fn next_event<'py>(
+        &self,
+        py: Python<'py>,
+        timeout: Option<f64>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let l = self.get()?;
+        let deadline = match timeout {
+            Some(t) if !(t.is_finite() && t >= 0.0) => {
+                return Err(OdasError::new_err(format!(
+                    "timeout = {t}: must be a non-negative number of seconds"
+                )))
+            }
+            Some(t) => Some(Instant::now() + Duration::from_secs_f64(t)),
+            None => None,
+        };
+        loop {
+            let slice = match deadline {
+                Some(d) => d
+                    .saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(50)),
+                None => Duration::from_millis(50),
+            };
+            if let Some(ev) = py.detach(|| l.recv_timeout(slice)) {
+                return link_event(py, &self.cfg, ev).map(Some);
+            }
+            py.check_signals()?;
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// Every event queued now (at most `max_events`), without waiting.
+    #[pyo3(signature = (max_events=4096))]
+    fn poll<'py>(&self, py: Python<'py>, max_events: usize) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let l = self.get()?;
+        let mut out = Vec::new();
+        while out.len() < max_events {
+            match l.try_recv() {
+                Some(ev) => out.push(link_event(py, &self.cfg, ev)?),
+                None => break,
+            }
+        }
+        Ok(out)
+    }
+
+    /// Connection state of every stream, as dicts.
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.get()?
+            .status()
+            .iter()
+            .map(|s| status_dict(py, s))
+            .collect()
+    }
+
+    /// Stops the listener (joins its threads). Idempotent.
+    fn close(&mut self, py: Python<'_>) {
+        if let Some(l) = self.inner.take() {
+            py.detach(move || drop(l));
+        }
+    }
+
+    #[getter]
+    fn closed(&self) -> bool {
+        self.inner.is_none()
+    }
+
+    fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    #[pyo3(signature = (*_args))]
+    fn __exit__(&mut self, py: Python<'_>, _args: &Bound<'_, pyo3::types::PyTuple>) {
+        self.close(py);
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("OdasError", m.py().get_type::<OdasError>())?;
+    m.add_function(wrap_pyfunction!(read_odas_capture, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_odas, m)?)?;
+    m.add_class::<PyStreamParser>()?;
+    m.add_class::<PyListener>()?;
+    Ok(())
+}

@@ -1,0 +1,178 @@
+"""Live ODAS link: the TCP listener ODAS connects to, with typed events.
+
+``OdasLink`` owns a compiled listener (its threads read the sockets with the GIL released);
+``events()`` iterates typed events and waits without blocking other Python threads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Iterator
+from types import TracebackType
+from typing import Any, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from acousticdiffusion import _core
+from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+
+log = logging.getLogger(__name__)
+
+F64 = npt.NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class SslEvent:
+    timestamp: int
+    t: float
+    pots: F64  # (P, 4): x, y, z (array frame), E
+    azimuth: F64  # (P,) base frame, radians
+    elevation: F64
+    near_vertical: npt.NDArray[np.bool_]
+    inactive: npt.NDArray[np.bool_]
+
+
+@dataclasses.dataclass(frozen=True)
+class SstEvent:
+    timestamp: int
+    t: float
+    id: npt.NDArray[np.int64]  # (S,) 0 = empty slot
+    tag: list[str]
+    xyz: F64  # (S, 3)
+    activity: F64
+    azimuth: F64  # (S,) base frame, radians; NaN for empty slots
+    elevation: F64
+    near_vertical: npt.NDArray[np.bool_]
+    inactive: npt.NDArray[np.bool_]
+
+
+@dataclasses.dataclass(frozen=True)
+class AudioEvent:
+    """One hop of separated or postfiltered audio; channel k is SST slot k."""
+
+    stream: str
+    hop_index: int
+    timestamp: int
+    t: float
+    samples: npt.NDArray[np.float32]  # (C, hop)
+    track_ids: npt.NDArray[np.int64] | None  # (C,) from the SST message of the same hop
+
+    def track(self, track_id: int) -> npt.NDArray[np.float32] | None:
+        """This hop's samples of one track, wherever its slot is."""
+        if self.track_ids is None or track_id == 0:
+            return None
+        (hit,) = np.nonzero(self.track_ids == track_id)
+        return self.samples[hit[0]] if hit.size else None
+
+
+@dataclasses.dataclass(frozen=True)
+class ConnectionEvent:
+    stream: str
+    connection: int
+    connected: bool
+    detail: str  # the peer address, or why the connection ended
+
+
+@dataclasses.dataclass(frozen=True)
+class ErrorEvent:
+    """A malformed message or partial hop; the stream goes on."""
+
+    stream: str
+    connection: int | None
+    offset: int | None
+    message: str
+
+
+LinkEvent = Union[SslEvent, SstEvent, AudioEvent, ConnectionEvent, ErrorEvent]
+
+
+@dataclasses.dataclass(frozen=True)
+class StreamStatus:
+    stream: str
+    port: int
+    connected: bool
+    peer: str | None
+    connections: int
+    bytes: int
+    messages: int
+    errors: int
+
+
+def to_event(d: dict[str, Any]) -> LinkEvent:
+    """A typed event from the core's event dict."""
+    kind = d.pop("type")
+    if kind == "ssl":
+        return SslEvent(**d)
+    if kind == "sst":
+        return SstEvent(**d)
+    if kind == "audio":
+        return AudioEvent(**d)
+    if kind == "connected":
+        return ConnectionEvent(d["stream"], d["connection"], True, d["peer"])
+    if kind == "disconnected":
+        return ConnectionEvent(d["stream"], d["connection"], False, d["reason"])
+    if kind == "error":
+        return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"])
+    raise ValueError(f"unknown event type {kind!r}")
+
+
+class OdasLink:
+    """Listens for ODAS on the configured ports until ``close()`` (also a context manager)."""
+
+    def __init__(self, settings: ListenerSettings | None = None, config: OdasConfig | None = None) -> None:
+        s = settings or ListenerSettings()
+        self.settings = s
+        self.config = config or OdasConfig()
+        self._listener = _core.OdasListener(
+            host=s.host,
+            ssl_port=s.port_or_none(s.ssl_port),
+            sst_port=s.port_or_none(s.sst_port),
+            separated_port=s.port_or_none(s.separated_port),
+            postfiltered_port=s.port_or_none(s.postfiltered_port),
+            channels=s.channels,
+            sample_bits=s.sample_bits,
+            queue_capacity=s.queue_capacity,
+            join_window=s.join_window,
+            config=self.config.core_dict(),
+        )
+        log.info("ODAS listener on %s: %s", s.host, self.ports())
+
+    def ports(self) -> dict[str, int | None]:
+        """Bound port of each stream (None when disabled)."""
+        return {name: self._listener.port(name) for name in ("ssl", "sst", "separated", "postfiltered")}
+
+    def next_event(self, timeout: float | None = None) -> LinkEvent | None:
+        """The next event, or None after ``timeout`` seconds; waits with the GIL released."""
+        d = self._listener.next_event(timeout)
+        return None if d is None else to_event(d)
+
+    def poll(self, max_events: int = 4096) -> list[LinkEvent]:
+        """Events queued now, without waiting."""
+        return [to_event(d) for d in self._listener.poll(max_events)]
+
+    def events(self, idle_timeout: float | None = None) -> Iterator[LinkEvent]:
+        """Iterate events; stops after ``idle_timeout`` seconds without one (None: never)."""
+        while True:
+            ev = self.next_event(idle_timeout)
+            if ev is None:
+                return
+            if isinstance(ev, ConnectionEvent):
+                log.info("ODAS %s connection %d %s: %s", ev.stream, ev.connection,
+                         "up" if ev.connected else "down", ev.detail)
+            elif isinstance(ev, ErrorEvent):
+                log.warning("ODAS %s: %s", ev.stream, ev.message)
+            yield ev
+
+    def status(self) -> list[StreamStatus]:
+        return [StreamStatus(**d) for d in self._listener.status()]
+
+    def close(self) -> None:
+        self._listener.close()
+
+    def __enter__(self) -> OdasLink:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
