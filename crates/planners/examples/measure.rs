@@ -1,5 +1,6 @@
 //! Quick measurement over seeded maps without Python:
-//! `cargo run --release -p planners --example measure -- [maps] [rrt_iterations] [step] [shortcuts]`.
+//! `cargo run --release -p planners --example measure -- [maps] [rrt_iterations] [step] [shortcuts]`
+//! (rrt_iterations 0: A* only).
 use planners::{random_scenario, GridAStar, Heuristic, RrtStar, RrtStarConfig, ScenarioConfig};
 use std::time::Instant;
 
@@ -39,6 +40,9 @@ fn main() {
             h.name(),
             exp as f64 / (5 * maps) as f64
         );
+    }
+    if iters == 0 {
+        return;
     }
     let mut astar = GridAStar::new(Heuristic::Octile);
     let cfg = RrtStarConfig {

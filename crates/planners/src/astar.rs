@@ -9,10 +9,11 @@
 //!
 //! Speed: the map is copied once per search into a padded buffer with a lethal border (no bounds
 //! checks), nodes are flat indices into reused arrays (a generation stamp instead of clearing),
-//! the open list is a binary heap with lazy deletion ordered by (f, larger g first), and the
+//! the open list is a binary heap of packed u128 keys with lazy deletion ordered by (f, smaller h
+//! first), and the
 //! neighbour offsets and per-cost step costs are precomputed tables.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::time::Instant;
 
@@ -47,36 +48,13 @@ impl Heuristic {
     }
 }
 
-#[derive(Clone, Copy)]
-struct Entry {
-    f: f64,
-    g: f64,
-    idx: u32,
-    /// padded (row, col) of `idx`, carried so expansion needs no division
-    row: u16,
-    col: u16,
-}
-
-impl PartialEq for Entry {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    /// Max-heap order: smallest f first, ties to the larger g (deeper node), then by index.
-    fn cmp(&self, o: &Self) -> Ordering {
-        // f and g are finite and >= 0, so their bit patterns order like the values.
-        o.f.to_bits()
-            .cmp(&self.f.to_bits())
-            .then(self.g.to_bits().cmp(&o.g.to_bits()))
-            .then(o.idx.cmp(&self.idx))
-    }
+/// Open-list key packed into one integer so a comparison is one u128 compare: f (f64 bits; f
+/// is finite and >= 0, so bits order like values), then h as f32 bits (equal f: prefer the
+/// smaller h, i.e. the larger g, the usual tie-break towards the goal), then the cell index.
+/// `Reverse` makes the max-heap pop the smallest key.
+#[inline]
+fn key(f: f64, h: f64, idx: usize) -> Reverse<u128> {
+    Reverse(((f.to_bits() as u128) << 64) | (((h as f32).to_bits() as u128) << 32) | idx as u128)
 }
 
 /// Reusable A* planner: keeps its buffers between searches (no allocation once warmed up for a
@@ -92,13 +70,9 @@ pub struct GridAStar {
     /// `2 * gen`: seen this search (g valid), `2 * gen + 1`: closed; anything smaller: unseen.
     state: Vec<u32>,
     gen: u32,
-    heap: BinaryHeap<Entry>,
-}
-
-impl std::fmt::Debug for Entry {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Entry({}, {}, {})", self.f, self.g, self.idx)
-    }
+    heap: BinaryHeap<Reverse<u128>>,
+    /// padded (row, col) of every padded index, so expansion needs no division
+    rc: Vec<(u16, u16)>,
 }
 
 const SQRT2: f64 = std::f64::consts::SQRT_2;
@@ -125,6 +99,7 @@ impl GridAStar {
             self.g = vec![0.0; n];
             self.parent = vec![0; n];
             self.state = vec![0; n];
+            self.rc = (0..n).map(|i| ((i / pw) as u16, (i % pw) as u16)).collect();
             self.gen = 0;
         }
         for (r, row) in map.cells().chunks_exact(map.cols()).enumerate() {
@@ -192,17 +167,13 @@ impl GridAStar {
         let parent = &mut self.parent;
         let state = &mut self.state;
         let heap = &mut self.heap;
+        let rc = &self.rc;
 
         g[s] = 0.0;
         parent[s] = s as u32;
         state[s] = seen;
-        heap.push(Entry {
-            f: h((sr + 1) as i32, (sc + 1) as i32),
-            g: 0.0,
-            idx: s as u32,
-            row: (sr + 1) as u16,
-            col: (sc + 1) as u16,
-        });
+        let h0 = h((sr + 1) as i32, (sc + 1) as i32);
+        heap.push(key(h0, h0, s));
         let mut expanded = 0usize;
         let mut pushed = 1usize;
         let mut found = false;
@@ -216,22 +187,19 @@ impl GridAStar {
                     g[n] = ng;
                     parent[n] = $p as u32;
                     state[n] = seen;
-                    heap.push(Entry {
-                        f: ng + h($row, $col),
-                        g: ng,
-                        idx: n as u32,
-                        row: $row as u16,
-                        col: $col as u16,
-                    });
+                    let hn = h($row, $col);
+                    heap.push(key(ng + hn, hn, n));
                     pushed += 1;
                 }
             }};
         }
 
-        while let Some(e) = heap.pop() {
-            let p = e.idx as usize;
-            if state[p] == closed || e.g > g[p] {
-                continue; // stale entry (lazy deletion)
+        while let Some(Reverse(k)) = heap.pop() {
+            let p = (k as u32) as usize;
+            // stale entry (lazy deletion): with a consistent heuristic a cell's first pop carries
+            // its best g, so later entries of a closed cell are skipped
+            if state[p] == closed {
+                continue;
             }
             state[p] = closed;
             expanded += 1;
@@ -239,8 +207,8 @@ impl GridAStar {
                 found = true;
                 break;
             }
-            let gp = e.g;
-            let (pr, pc) = (e.row as i32, e.col as i32);
+            let gp = g[p];
+            let (pr, pc) = (rc[p].0 as i32, rc[p].1 as i32);
             let mut free = [false; 4];
             for (k, &(off, dr, dc)) in straight.iter().enumerate() {
                 let n = (p as isize + off) as usize;

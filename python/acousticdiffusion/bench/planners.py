@@ -92,8 +92,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     rcall(0)  # warm-up
     rwall = time_calls(rcall, n, warmup=0)
     rcore = np.array([p.elapsed_s for p in rplans])
+    rcpu = _cpu_calls(rcall, n)  # same seeds, so the same plans
     out.update(summary_ms(rwall, "rrt_"))
     out.update(summary_ms(rcore, "rrt_core_"))
+    out["rrt_cpu_mean_ms"] = round(float(rcpu.mean() * 1e3), 4)
+    out["rrt_cpu_p95_ms"] = round(float(np.percentile(rcpu, 95) * 1e3), 4)
     found = np.array([p.found for p in rplans])
     ratio = np.array([p.cost / o for p, o in zip(rplans, optimum) if p.found])
     raw = np.array([p.raw_cost / o for p, o in zip(rplans, optimum) if p.found])
