@@ -1,8 +1,8 @@
 """Command-line entry point: ``acousticdiffusion <command> ...``.
 
 Each command lives in its own module that exposes ``add_arguments(parser)`` and ``run(args) -> int``.
-Modules are imported only when their command runs, so ``acousticdiffusion --help`` and the robot
-runtime never pull in training dependencies.
+Only the module of the command being run is imported, so ``acousticdiffusion --help`` is fast, the
+robot runtime never pulls in training dependencies, and one broken command cannot break the others.
 """
 
 from __future__ import annotations
@@ -18,24 +18,38 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("acousticdiffusion.demo", "run the end-to-end demo and write a report with plots"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
     "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
-    "odas-emulate": ("acousticdiffusion.odas.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
+    "synth": ("acousticdiffusion.dataset.synth_cli", "synthesize a train or val split of training windows (sharded, resumable)"),
+    "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),
+    "train": ("acousticdiffusion.policy.train_cli", "train the diffusion policy on a synthesized dataset (resumable)"),
+    "export": ("acousticdiffusion.policy.export_cli", "export a trained policy to ONNX for the torch-free runtime"),
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="acousticdiffusion", description=__doc__.splitlines()[0])
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser; only ``command``'s module is imported (to add its arguments)."""
+    parser = argparse.ArgumentParser(
+        prog="acousticdiffusion",
+        description="AcousticDiffusion: find a person calling for help from ODAS bearings, a semantic "
+        "audio recognizer, a Bayesian BEV belief field and a diffusion policy.",
+    )
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: debug)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
-        module = importlib.import_module(module_name)
         cmd = sub.add_parser(name, help=help_text, description=help_text)
-        module.add_arguments(cmd)
-        cmd.set_defaults(_module=module)
+        if name == command:
+            module = importlib.import_module(module_name)
+            module.add_arguments(cmd)
+            cmd.set_defaults(_module=module)
     return parser
 
 
+def _command_of(argv: Sequence[str]) -> str | None:
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("acousticdiffusion").setLevel(logging.DEBUG if args.verbose else logging.INFO)

@@ -1,0 +1,35 @@
+"""The command line: every command parses its --help, and the top level stays light."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from acousticdiffusion import cli
+
+
+def test_top_level_help_lists_commands_without_importing_torch() -> None:
+    code = ("import sys; from acousticdiffusion import cli\n"
+            "try:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('torch' in sys.modules, 'transformers' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    for name in cli.COMMANDS:
+        assert name in out
+    assert out.strip().endswith("False False")
+
+
+@pytest.mark.parametrize("command", sorted(cli.COMMANDS))
+def test_every_command_has_working_help(command: str, capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main([command, "--help"])
+    assert exc.value.code == 0
+    assert "usage: acousticdiffusion " + command in capsys.readouterr().out
+
+
+def test_unknown_command_is_an_error(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["fly"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'fly'" in capsys.readouterr().err
