@@ -43,3 +43,66 @@ def roughness(paths: npt.ArrayLike) -> npt.NDArray[np.float64]:
 def displacement(paths: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Distance of the end point from the robot, per window."""
     return np.linalg.norm(np.asarray(paths, np.float64)[:, -1], axis=-1)
+
+
+def bearing_of(points: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """atan2(y, x) of (..., 2) points."""
+    p = np.asarray(points, np.float64)
+    return np.arctan2(p[..., 1], p[..., 0])
+
+
+def within(errors: npt.ArrayLike, limit_deg: float) -> npt.NDArray[np.bool_]:
+    """errors (radians) <= limit (degrees)."""
+    return np.asarray(errors, np.float64) <= math.radians(limit_deg)
+
+
+def caller_directed(paths: npt.ArrayLike, caller: npt.ArrayLike, others: npt.ArrayLike,
+                    others_mask: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """The caller is the source nearest in bearing to the end point (ties count for the caller).
+
+    ``others`` (N, M, 2) are the other sources' positions, ``others_mask`` (N, M) marks real ones.
+    """
+    end = bearing_of(np.asarray(paths, np.float64)[:, -1])
+    e_caller = np.abs(wrap(end - bearing_of(caller)))
+    e_other = np.abs(wrap(end[:, None] - bearing_of(others)))
+    e_other = np.where(np.asarray(others_mask, bool), e_other, np.inf)
+    return e_caller <= e_other.min(axis=1, initial=np.inf)
+
+
+def distractor_rejected(paths: npt.ArrayLike, distractor: npt.ArrayLike, sources: npt.ArrayLike,
+                        sources_mask: npt.ArrayLike, gate_deg: float = 20.0) -> npt.NDArray[np.bool_]:
+    """Paper's rejection: the distractor is NOT both the nearest source in bearing to the end point
+    and within ``gate_deg`` of it. ``sources`` (N, M, 2) are all sources of the window (the
+    distractor included), ``distractor`` (N, 2) the one being scored."""
+    end = bearing_of(np.asarray(paths, np.float64)[:, -1])
+    e_d = np.abs(wrap(end - bearing_of(distractor)))
+    e_all = np.where(np.asarray(sources_mask, bool), np.abs(wrap(end[:, None] - bearing_of(sources))), np.inf)
+    nearest = e_d <= e_all.min(axis=1, initial=np.inf)
+    return ~(nearest & (e_d <= math.radians(gate_deg)))
+
+
+def prefers(paths: npt.ArrayLike, a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """The end point is nearer in bearing to source ``a`` than to ``b`` (HELP caller vs competing speaker)."""
+    end = bearing_of(np.asarray(paths, np.float64)[:, -1])
+    return np.abs(wrap(end - bearing_of(a))) < np.abs(wrap(end - bearing_of(b)))
+
+
+def windowed_error(times_s: npt.ArrayLike, errors: npt.ArrayLike, window_s: float = 10.24) -> npt.NDArray[np.float64]:
+    """Minimum error within each consecutive ``window_s`` window (closed-loop metric, Table V).
+
+    Windows start at the first sample and tile the run; a window with no sample is skipped.
+    """
+    t = np.asarray(times_s, np.float64)
+    e = np.asarray(errors, np.float64)
+    if t.shape != e.shape or t.ndim != 1:
+        raise ValueError(f"times ({t.shape}) and errors ({e.shape}) must be equal-length 1-D arrays")
+    if t.size == 0:
+        return np.empty(0)
+    k = np.floor((t - t[0]) / window_s).astype(np.int64)
+    return np.array([e[k == i].min() for i in np.unique(k)])
+
+
+def mean_and_std(values: npt.ArrayLike) -> tuple[float, float]:
+    """Mean and sample standard deviation (ddof 1; 0 for a single value), e.g. over sampling seeds."""
+    v = np.asarray(values, np.float64)
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0

@@ -11,11 +11,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-
-def wrap(angle: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Wrap to (-pi, pi]."""
-    a = np.asarray(angle, dtype=np.float64)
-    return -np.remainder(-a + math.pi, 2 * math.pi) + math.pi
+from acousticdiffusion.metrics import wrap
 
 
 def path_heading(path: npt.NDArray[np.floating], min_distance: float = 0.05) -> float | None:
