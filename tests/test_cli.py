@@ -33,3 +33,12 @@ def test_unknown_command_is_an_error(capsys) -> None:
         cli.main(["fly"])
     assert exc.value.code == 2
     assert "invalid choice: 'fly'" in capsys.readouterr().err
+
+
+def test_every_bench_target_has_working_help() -> None:
+    from acousticdiffusion.bench.cli import TARGETS, target_parser
+
+    for name in TARGETS:
+        parser, module = target_parser(name)
+        assert callable(getattr(module, "run"))
+        assert "--json" in parser.format_help()

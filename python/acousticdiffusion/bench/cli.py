@@ -1,7 +1,8 @@
-"""``acousticdiffusion bench TARGET [--json]``: run one benchmark target.
+"""``acousticdiffusion bench TARGET [--json] [target options]``: run one benchmark target.
 
 Each target module exposes ``add_arguments(parser)`` and ``run(args) -> dict``; the dict is printed
-as one JSON object with ``--json``, or as an aligned table otherwise.
+as one JSON object with ``--json``, or as an aligned table otherwise. Only the chosen target's
+module is imported.
 """
 
 from __future__ import annotations
@@ -10,28 +11,39 @@ import argparse
 import importlib
 import json
 
-# target -> module
-TARGETS: dict[str, str] = {
-    "field": "acousticdiffusion.bench.field",
-    "recognizer": "acousticdiffusion.bench.recognizer",
-    "planners": "acousticdiffusion.bench.planners",
-    "odas": "acousticdiffusion.bench.odas",
+# target -> (module, one-line help)
+TARGETS: dict[str, tuple[str, str]] = {
+    "field": ("acousticdiffusion.bench.field", "belief-field tick latency vs the numpy reference"),
+    "recognizer": ("acousticdiffusion.bench.recognizer", "recognizer windows per second per backend"),
+    "odas": ("acousticdiffusion.bench.odas", "ODAS stream parser throughput vs Python's JSON decoder"),
+    "planners": ("acousticdiffusion.bench.planners", "A* and RRT* latency, success and path length"),
+    "synth": ("acousticdiffusion.bench.synth", "training-window synthesis throughput"),
+    "policy": ("acousticdiffusion.bench.policy", "policy replan latency, onnxruntime vs torch"),
 }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
-    for name, module_name in TARGETS.items():
-        module = importlib.import_module(module_name)
-        p = sub.add_parser(name, help=(module.__doc__ or name).splitlines()[0])
-        p.add_argument("--json", action="store_true", help="print one JSON object")
-        module.add_arguments(p)
-        p.set_defaults(_target=module)
+    lines = "\n".join(f"  {name:<11} {help_text}" for name, (_, help_text) in TARGETS.items())
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = f"targets:\n{lines}\n\n`acousticdiffusion bench TARGET --help` lists a target's options."
+    parser.add_argument("target", choices=sorted(TARGETS), metavar="TARGET", help="what to benchmark")
+    parser.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+
+def target_parser(name: str) -> tuple[argparse.ArgumentParser, object]:
+    module_name, help_text = TARGETS[name]
+    module = importlib.import_module(module_name)
+    p = argparse.ArgumentParser(prog=f"acousticdiffusion bench {name}", description=help_text)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    module.add_arguments(p)
+    return p, module
 
 
 def run(args: argparse.Namespace) -> int:
-    result = args._target.run(args)
-    if args.json:
+    parser, module = target_parser(args.target)
+    targs = parser.parse_args(args.rest)
+    result = module.run(targs)  # type: ignore[attr-defined]
+    if targs.json:
         print(json.dumps(result))
     else:
         width = max(len(k) for k in result)

@@ -10,7 +10,14 @@ import torch
 
 from acousticdiffusion import atomic
 from acousticdiffusion.policy.network import DenoiserGraph, EncoderGraph, PolicyNet
-from acousticdiffusion.policy.onnx_runtime import DENOISER_FILE, ENCODER_FILE, META_FILE, MODEL_FORMAT, OnnxPolicy
+from acousticdiffusion.policy.onnx_runtime import (
+    DENOISER_FILE,
+    ENCODER_FILE,
+    META_FILE,
+    MODEL_FORMAT,
+    WEIGHTS_FILE,
+    OnnxPolicy,
+)
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +54,10 @@ def export_onnx(net: PolicyNet, stats_dict: dict, out: str | Path, meta: dict, o
         torch.onnx.export(den, (sample, timestep, cond), str(tmp), input_names=["sample", "timestep", "cond"],
                           output_names=["output"], dynamic_axes={k: {0: "batch"} for k in ("sample", "cond", "output")},
                           opset_version=opset, dynamo=False)
+    from safetensors.torch import save_file
+
+    with atomic.atomic_path(out / WEIGHTS_FILE) as tmp:
+        save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(tmp))
     full_meta = {"format": MODEL_FORMAT, "policy": net.cfg.to_dict(), "stats": stats_dict, **meta}
     atomic.write_json(out / META_FILE, full_meta)
     report = parity(net, out)

@@ -15,6 +15,8 @@ log = logging.getLogger(__name__)
 
 MODEL_FORMAT = "acousticdiffusion-policy-onnx/1"
 ENCODER_FILE, DENOISER_FILE, META_FILE = "encoder.onnx", "denoiser.onnx", "policy.json"
+WEIGHTS_FILE = "weights.safetensors"
+"""The exported weights for torch users (benchmarks, fine-tuning); the runtime never reads them."""
 
 
 class PolicyMismatchError(ValueError):
@@ -44,6 +46,9 @@ class OnnxPolicy:
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
+        # No busy-waiting between ops: on a robot the CPU is shared (ODAS, the recognizer, the
+        # controller), and spinning threads that lose their core cost far more than they save.
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         providers = ["CPUExecutionProvider"]
         self.encoder = ort.InferenceSession(str(folder / ENCODER_FILE), opts, providers=providers)
         self.denoiser = ort.InferenceSession(str(folder / DENOISER_FILE), opts, providers=providers)
