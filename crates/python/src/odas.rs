@@ -115,6 +115,13 @@ fn arr3<T: numpy::Element>(
         .into_any()
 }
 
+/// Tag equality without a libc `memcmp` call (tags are a few bytes; the call, an AVX-512 one
+/// on this machine, cost a third of the SST conversion).
+#[inline]
+fn same_tag(a: &str, b: &str) -> bool {
+    a.len() == b.len() && a.bytes().zip(b.bytes()).all(|(x, y)| x == y)
+}
+
 /// Writes the derived values of one direction into slot `o` of the output arrays.
 #[inline]
 fn put_bearing(
@@ -225,7 +232,7 @@ fn sst_arrays<'py>(
                 put_bearing(&frame, (q.x, q.y, q.z), o, &mut az, &mut el, &mut nv);
             }
             let tag = q.tag.as_str();
-            codes[o] = match names.iter().position(|t| t.as_bytes() == tag.as_bytes()) {
+            codes[o] = match names.iter().position(|t| same_tag(t, tag)) {
                 Some(c) => c as i64,
                 None => {
                     names.push(tag);

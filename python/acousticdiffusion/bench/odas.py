@@ -6,7 +6,8 @@ the shared odas-captures folder (about 4 MB, 12 000 messages). The compiled side
 ``json.JSONDecoder.raw_decode`` in a loop over the decoded text (dicts out). The headline numbers
 do the same work as the reference (parse to typed values); ``*_with_bearings`` also derive the
 base-frame azimuth, elevation and flags of every direction (what ``read_capture`` returns).
-Each side's time is the median of ``--reps`` runs.
+The sides are timed in alternation, ``--reps`` rounds; times are medians, and each speed-up is the
+median of the per-round ratios (robust to load changes on a shared machine).
 """
 
 from __future__ import annotations
@@ -52,14 +53,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reps", type=int, default=7, help="timed repetitions of each side (median reported)")
 
 
-def _median_time(fn: Any, reps: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
+def _time(fn: Any) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _interleaved(fns: list[Any], reps: int) -> list[list[float]]:
+    """Times each function once per round, ``reps`` rounds after a warm-up round, so that load
+    changes on a shared machine hit every side alike; returns the times per function."""
+    for fn in fns:
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(reps):
+        for k, fn in enumerate(fns):
+            times[k].append(_time(fn))
+    return times
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -73,15 +82,23 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     py_messages = sum(len(python_parse(d)) for d, _ in inputs)
     if py_messages != messages:
         raise RuntimeError(f"message counts differ: compiled {messages}, python {py_messages}")
-    t_rust = _median_time(lambda: [rust_parse(d, k) for d, k in inputs], args.reps)
-    t_derive = _median_time(lambda: [rust_parse(d, k, derive=True) for d, k in inputs], args.reps)
-    t_py = _median_time(lambda: [python_parse(d) for d, _ in inputs], args.reps)
+    rust, derive, py = _interleaved(
+        [
+            lambda: [rust_parse(d, k) for d, k in inputs],
+            lambda: [rust_parse(d, k, derive=True) for d, k in inputs],
+            lambda: [python_parse(d) for d, _ in inputs],
+        ],
+        args.reps,
+    )
+    t_rust, t_derive, t_py = statistics.median(rust), statistics.median(derive), statistics.median(py)
+    ratio = statistics.median(p / r for p, r in zip(py, rust))
+    ratio_derive = statistics.median(p / r for p, r in zip(py, derive))
     return {
         "mb_per_s": round(total / t_rust / 1e6, 1),
         "messages_per_s": round(messages / t_rust),
-        "speedup_vs_python": round(t_py / t_rust, 2),
+        "speedup_vs_python": round(ratio, 2),
         "mb_per_s_with_bearings": round(total / t_derive / 1e6, 1),
-        "speedup_vs_python_with_bearings": round(t_py / t_derive, 2),
+        "speedup_vs_python_with_bearings": round(ratio_derive, 2),
         "python_mb_per_s": round(total / t_py / 1e6, 1),
         "python_messages_per_s": round(messages / t_py),
         "bytes": total,
