@@ -85,7 +85,7 @@ def test_rrt_star_paths_are_valid_seeded_and_improve() -> None:
         m, s, g = _core.planner_scenario(seed)
         rrt = _core.RrtStarPlanner(seed=seed)
         p = rrt.plan(m, s, g)
-        assert p.found and p.iterations == 1500
+        assert p.found and p.iterations == 1000
         assert tuple(p.points[0]) == s and tuple(p.points[-1]) == g
         assert_collision_free(m, p.points)
         assert p.cost <= p.raw_cost + 1e-9

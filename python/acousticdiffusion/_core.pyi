@@ -190,7 +190,7 @@ class AStarPlanner:
 class RrtStarPlanner:
     """Seeded RRT* (k-nearest rewiring, goal bias, exact segment checks, shortcut pass).
 
-    None keeps the core default (step_size 1.0, goal_bias 0.05, max_iterations 1500);
+    None keeps the core default (step_size 1.5, goal_bias 0.05, max_iterations 1000);
     k_neighbors None uses the RRT* formula; shortcut_iterations -1 is the default (100), None
     disables shortcutting.
     """

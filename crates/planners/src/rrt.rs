@@ -50,10 +50,10 @@ pub struct RrtStarConfig {
 impl Default for RrtStarConfig {
     fn default() -> Self {
         RrtStarConfig {
-            step_size: 1.0,
+            step_size: 1.5,
             goal_bias: 0.05,
             k_neighbors: None,
-            max_iterations: 1500,
+            max_iterations: 1000,
             max_time_s: None,
             region_half_side: None,
             shortcut_iterations: Some(100),
