@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 import pytest
 
@@ -29,7 +30,7 @@ def emulator_for(link: OdasLink, **kw: object) -> EmulatorSettings:
     return EmulatorSettings(ssl_port=p["ssl"] or -1, sst_port=p["sst"] or -1, separated_port=p["separated"] or -1, **kw)  # type: ignore[arg-type]
 
 
-def drain(link: OdasLink, done: "callable[[list[object]], bool]", timeout: float = 30.0) -> list[object]:  # type: ignore[valid-type]
+def drain(link: OdasLink, done: Callable[[list[object]], bool], timeout: float = 30.0) -> list[object]:
     out: list[object] = []
     t0 = time.monotonic()
     while not done(out):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from typing import Any
 
 import numpy as np
 from hypothesis import given, settings
@@ -16,9 +17,9 @@ FILES = {(s, k): (ROOT / s / f"{k}.json").read_bytes()
          for s in ["caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller"] for k in ["ssl", "sst"]}
 
 
-def feed(kind: str, data: bytes, cuts: list[int]) -> list[dict[str, object]]:
+def feed(kind: str, data: bytes, cuts: list[int]) -> list[dict[str, Any]]:
     p = core.OdasStreamParser(kind)
-    out: list[dict[str, object]] = []
+    out: list[dict[str, Any]] = []
     start = 0
     for c in sorted(cuts):
         out += p.feed(data[start:c])
@@ -28,7 +29,7 @@ def feed(kind: str, data: bytes, cuts: list[int]) -> list[dict[str, object]]:
     return out
 
 
-def key(ev: dict[str, object]) -> tuple[object, ...]:
+def key(ev: dict[str, Any]) -> tuple[object, ...]:
     if ev["type"] == "error":
         return ("error", ev["offset"], ev["message"])
     arr = ev["pots"] if ev["type"] == "ssl" else ev["xyz"]
