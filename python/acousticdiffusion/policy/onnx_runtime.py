@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acousticdiffusion.onnx_session import cpu_session
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
 
@@ -27,8 +28,6 @@ class OnnxPolicy:
     """Encoders + denoiser graphs; implements the ``sampler.Backend`` interface."""
 
     def __init__(self, folder: str | Path, threads: int = 2, expect: dict | None = None) -> None:
-        import onnxruntime as ort
-
         folder = Path(folder)
         meta_path = folder / META_FILE
         if not meta_path.exists():
@@ -43,15 +42,8 @@ class OnnxPolicy:
                                           f"but this runtime uses {want!r}")
         self.cfg = PolicyConfig.from_dict(self.meta["policy"])
         self.stats = Stats.from_dict(self.meta["stats"])
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        # No busy-waiting between ops: on a robot the CPU is shared (ODAS, the recognizer, the
-        # controller), and spinning threads that lose their core cost far more than they save.
-        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
-        providers = ["CPUExecutionProvider"]
-        self.encoder = ort.InferenceSession(str(folder / ENCODER_FILE), opts, providers=providers)
-        self.denoiser = ort.InferenceSession(str(folder / DENOISER_FILE), opts, providers=providers)
+        self.encoder = cpu_session(folder / ENCODER_FILE, threads)
+        self.denoiser = cpu_session(folder / DENOISER_FILE, threads)
 
     def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
         cond, source = self.encoder.run(None, {"bev": bev, "doa": doa, "ego": ego, "latent": latent})

@@ -6,7 +6,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import onnxruntime as ort
+
+
+from acousticdiffusion.onnx_session import cpu_session
 
 from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, window_features
 from acousticdiffusion.recognizer.backend import BackendOutput
@@ -25,10 +27,7 @@ class AstOnnxBackend:
         path = Path(onnx_path)
         if not path.is_file():
             raise CheckpointError(f"AST ONNX model not found at {path}; export it with export_ast_onnx")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
+        self.session = cpu_session(path, threads)
         o = checkpoint.options
         self.spec = AstFeatureSpec(num_mel_bins=int(o.get("num_mel_bins", 128)), max_length=int(o.get("max_length", 1024)))
         self.checkpoint = checkpoint

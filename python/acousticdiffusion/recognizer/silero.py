@@ -10,7 +10,9 @@ import importlib.util
 from pathlib import Path
 
 import numpy as np
-import onnxruntime as ort
+
+
+from acousticdiffusion.onnx_session import cpu_session
 
 CHUNK = 512
 CONTEXT = 64
@@ -32,12 +34,8 @@ class SileroVad:
     """Frame-level speech probabilities (one per 32 ms chunk)."""
 
     def __init__(self, model_path: str | Path | None = None, threads: int = 1) -> None:
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         path = Path(model_path) if model_path is not None else silero_model_path()
-        self._session = ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
+        self._session = cpu_session(path, threads)
         self._sr = np.array(SAMPLE_RATE, dtype=np.int64)
 
     def frame_probs(self, audio: np.ndarray) -> np.ndarray:
