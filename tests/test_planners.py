@@ -168,3 +168,18 @@ def test_bench_planners_prints_the_keys() -> None:
     assert out["maps"] == 3 and out["astar_success_rate"] == 1.0 and out["astar_heuristics_agree"]
     assert out["reference_cost_max_abs_diff"] < 1e-9
     assert out["rrt_iterations_mean"] == 200
+
+
+def test_planning_from_threads_matches_sequential() -> None:
+    """The GIL is released around plan(); one planner per thread gives the sequential answers."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    maps = [_core.planner_scenario(i) for i in range(8)]
+
+    def work(i: int) -> tuple[float, float]:
+        m, s, g = maps[i]
+        return _core.AStarPlanner().plan(m, s, g).cost, _core.RrtStarPlanner(max_iterations=300, seed=i).plan(m, s, g).cost
+
+    sequential = [work(i) for i in range(8)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        assert list(pool.map(work, range(8))) == sequential
