@@ -6,7 +6,8 @@ every SST track seen in it, the odometry pose at ``k / 10`` (latest sample at or
 latest recognition of each track available at that time.
 
 ``OnlineAssembler`` takes messages one at a time (as they arrive over TCP) and closes tick k once
-every configured stream has passed it; ``assemble_batch`` does the same from whole parsed arrays
+every configured stream has passed it and odometry has reached its time (so a tick never takes a
+stale pose because ODAS ran ahead of odometry); ``assemble_batch`` does the same from whole parsed arrays
 with numpy grouping. Both build ticks with ``make_tick`` and produce equal ticks (tested).
 """
 
@@ -61,6 +62,10 @@ class OdomHistory:
     def at(self, t: float) -> tuple[float, float, float] | None:
         i = bisect.bisect_right(self._t, t + 1e-9)
         return self._p[i - 1] if i else None
+
+    @property
+    def latest_t(self) -> float | None:
+        return self._t[-1] if self._t else None
 
 
 class RecognitionStore:
@@ -119,9 +124,10 @@ def _track_entries(sst: SstObs) -> list[TrackObs]:
 class OnlineAssembler:
     """Push messages as they arrive; closed ticks come back in order."""
 
-    def __init__(self, clock: TickClock | None = None, streams: Sequence[str] = ("ssl", "sst")) -> None:
+    def __init__(self, clock: TickClock | None = None, streams: Sequence[str] = ("ssl", "sst"), wait_for_odom: bool = True) -> None:
         self.clock = clock or TickClock()
         self.streams = tuple(streams)
+        self.wait_for_odom = wait_for_odom
         self.odom = OdomHistory()
         self.recs = RecognitionStore()
         self._last_k = {s: None for s in self.streams}  # latest tick seen per stream
@@ -129,8 +135,9 @@ class OnlineAssembler:
         self._tracks: dict[int, dict[int, TrackObs]] = {}
         self._next = None  # lowest tick not yet closed
 
-    def push_odom(self, o: OdomObs) -> None:
+    def push_odom(self, o: OdomObs) -> list[TickObs]:
         self.odom.push(o)
+        return self._close(self._ready())
 
     def push_recognition(self, r: RecognitionObs) -> None:
         self.recs.push(r)
@@ -142,7 +149,19 @@ class OnlineAssembler:
         self._last_k[stream] = k
         if self._next is None:
             self._next = k
-        return self._close(min(v for v in self._last_k.values()) - 1 if None not in self._last_k.values() else None)
+        return self._close(self._ready())
+
+    def _ready(self) -> int | None:
+        """The last tick that may close: every stream past it and, when waiting for it, odometry at its time."""
+        if None in self._last_k.values():
+            return None
+        upto = min(v for v in self._last_k.values() if v is not None) - 1
+        if self.wait_for_odom:
+            lt = self.odom.latest_t
+            if lt is None:
+                return None
+            upto = min(upto, int((lt + 1e-9) * self.clock.sample_rate // self.clock.tick_samples))
+        return upto
 
     def push_ssl(self, m: SslObs) -> list[TickObs]:
         k = self.clock.tick_of(m.timestamp)
@@ -165,11 +184,11 @@ class OnlineAssembler:
             if k > upto:
                 break
             out.append(make_tick(k, self.clock, self._ssl.pop(k, None), self._tracks.pop(k, {}), self.odom, self.recs))
-        self._next = upto + 1
+        self._next = max(self._next, upto + 1)
         return out
 
     def flush(self) -> list[TickObs]:
-        """Close every open tick (end of stream)."""
+        """Close every open tick (end of stream), whatever odometry has reached."""
         ks = sorted(set(self._ssl) | set(self._tracks))
         return self._close(ks[-1]) if ks else []
 
@@ -201,7 +220,7 @@ def assemble_batch(ssl: dict[str, np.ndarray] | None, sst: dict[str, np.ndarray]
         key_k, key_id = ks[msg], ids[msg, slot]
         order = np.lexsort((msg, key_id, key_k))
         msg, slot, key_k, key_id = msg[order], slot[order], key_k[order], key_id[order]
-        end = np.r_[(key_k[1:] != key_k[:-1]) | (key_id[1:] != key_id[:-1]), True]
+        end = np.r_[(key_k[1:] != key_k[:-1]) | (key_id[1:] != key_id[:-1]), True] if msg.size else np.zeros(0, dtype=bool)
         for i, s, k, tid in zip(msg[end], slot[end], key_k[end], key_id[end]):
             tracks_by.setdefault(int(k), {})[int(tid)] = TrackObs(
                 int(tid), int(s), int(ts[i]), float(sst["azimuth"][i, s]), float(sst["elevation"][i, s]),

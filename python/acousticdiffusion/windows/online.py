@@ -55,8 +55,8 @@ class OnlineWindows:
             raise ValueError(f"stream must be 'ssl' or 'sst', got {stream!r}")
         return sum(self.push_event(ev) for ev in self._parsers[stream].feed(data))
 
-    def push_odom(self, o: OdomObs) -> None:
-        self.assembler.push_odom(o)
+    def push_odom(self, o: OdomObs) -> int:
+        return self._apply(self.assembler.push_odom(o))
 
     def push_recognition(self, r: RecognitionObs) -> None:
         self.assembler.push_recognition(r)
