@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,11 @@ def export_onnx(net: PolicyNet, stats_dict: dict, out: str | Path, meta: dict, o
         cond, _ = enc(**ins)
     sample = torch.randn(2, net.cfg.horizon, net.cfg.action_dim)
     timestep = torch.tensor([7], dtype=torch.int64)
+    # The TorchScript exporter (dynamo=False) handles these networks without onnxscript and keeps the
+    # weights inside the .onnx file (DESIGN.md section 10); silence its deprecation notice.
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.onnx.*")
+    warnings.filterwarnings("ignore", message=".*legacy TorchScript-based ONNX export.*")
+    warnings.filterwarnings("ignore", message=".*batch_size other than 1.*GRU.*")  # h0 is zeros: any batch works
     with atomic.atomic_path(out / ENCODER_FILE) as tmp:
         torch.onnx.export(enc, tuple(ins.values()), str(tmp), input_names=list(ins), output_names=["cond", "source"],
                           dynamic_axes={k: {0: "batch"} for k in (*ins, "cond", "source")}, opset_version=opset,

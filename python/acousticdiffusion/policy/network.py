@@ -10,6 +10,10 @@ from acousticdiffusion.policy.encoders import Conditioner
 from acousticdiffusion.policy.unet1d import ConditionalUnet1D
 
 
+SOURCE_SCALE_M = 4.0
+"""The source head predicts positions in units of 4 m, so its loss is comparable to the diffusion loss."""
+
+
 class PolicyNet(nn.Module):
     def __init__(self, cfg: PolicyConfig) -> None:
         super().__init__()
@@ -28,7 +32,7 @@ class PolicyNet(nn.Module):
 
     def source(self, cond: torch.Tensor) -> torch.Tensor:
         """Learned source position (x, y) in the robot frame, metres."""
-        return self.source_head(cond)
+        return self.source_head(cond) * SOURCE_SCALE_M
 
 
 class EncoderGraph(nn.Module):

@@ -25,7 +25,7 @@ from acousticdiffusion import atomic
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, check_split
 from acousticdiffusion.policy.ema import Ema
-from acousticdiffusion.policy.network import PolicyNet
+from acousticdiffusion.policy.network import SOURCE_SCALE_M, PolicyNet
 from acousticdiffusion.tomlconfig import load
 
 log = logging.getLogger(__name__)
@@ -117,7 +117,7 @@ def diffusion_loss(net: nn.Module, batch: dict[str, torch.Tensor], cfg: PolicyCo
     target = noise if cfg.prediction == "epsilon" else x0
     diff = nn.functional.mse_loss(pred, target)
     mask = batch["source_mask"]
-    err = (core.source(cond) - batch["source"]).pow(2).sum(-1)
+    err = ((core.source(cond) - batch["source"]) / SOURCE_SCALE_M).pow(2).sum(-1)
     aux = (err * mask).sum() / mask.sum().clamp(min=1.0)
     loss = diff + cfg.aux_weight * aux
     return loss, {"diffusion": float(diff.detach()), "aux": float(aux.detach())}
