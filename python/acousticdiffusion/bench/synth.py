@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "cores": os.cpu_count(),
         "windows": args.windows,
         "windows_per_s_per_core": round(args.windows / wall, 3),
+        "windows_per_cpu_s": round(args.windows / cpu, 3),  # the same, free of other processes' load
         "ms_per_window": round(1e3 * wall / args.windows, 2),
         "cpu_ms_per_window": round(1e3 * cpu / args.windows, 2),
         "window_step_ms": round(1e3 * win_only, 2),
