@@ -74,6 +74,10 @@ def test_every_message_once_in_order_across_a_reconnect() -> None:
         audio = [e for e in events if isinstance(e, AudioEvent)]
         assert [a.timestamp for a in audio[:700]] == list(range(1, 701))
         assert all(a.track_ids is not None and a.track_ids.tolist() == sst[a.timestamp] for a in audio[:700])
+        # After the reconnect the audio hop count starts over while SST goes on: those hops cannot
+        # be matched, and they come unmatched rather than with another hop's ids.
+        assert [a.timestamp for a in audio[700:]] == list(range(1, 802))
+        assert all(a.track_ids is None for a in audio[700:])
         a = next(a for a in audio[:700] if a.track_ids is not None and 7 in a.track_ids.tolist())
         assert a.track(7) is not None and a.track(7).shape == (128,)  # type: ignore[union-attr]
         status = {s.stream: s for s in link.status()}

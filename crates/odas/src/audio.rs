@@ -192,14 +192,32 @@ impl TrackAudio {
 /// Joins audio hops with SST slot ids by `timeStamp`. The two arrive on different sockets, in
 /// either order; at most `window` audio hops wait for their SST message, and the slot ids of the
 /// last `max(8 * window, 8192)` SST messages are kept for audio that lags behind.
+///
+/// Connections matter because hop indices restart on every audio connection: each audio
+/// connection is paired with the newest SST connection (newer than the previous audio
+/// connection's partner) whose first `timeStamp` is within 250 hops of the audio's first hop, and
+/// takes ids only from that SST connection or later ones. So after an ODAS restart the new audio
+/// never takes the old run's ids (it waits for the new SST connection), and audio that reconnects
+/// without a restart (its hop count starts over while SST goes on) is released unmatched instead
+/// of with another hop's ids.
 #[derive(Debug)]
 pub struct TrackJoiner {
     window: usize,
-    ids: BTreeMap<u64, Vec<u64>>,
+    /// timeStamp -> (SST connection, slot ids).
+    ids: BTreeMap<u64, (u64, Vec<u64>)>,
     latest_sst: Option<u64>,
+    /// First timeStamp of each SST connection seen.
+    sst_first: BTreeMap<u64, u64>,
+    /// Audio connection -> (its first timeStamp, its partner SST connection once known).
+    partners: BTreeMap<u64, (u64, Option<u64>)>,
+    last_partner: Option<u64>,
+    last_audio_conn: Option<u64>,
     /// Waiting hops with the connection they came on.
     pending: VecDeque<(u64, AudioHop)>,
 }
+
+/// How far apart the first timeStamps of an audio and an SST connection of one ODAS run may be.
+const PAIRING_GAP: u64 = 250;
 
 impl TrackJoiner {
     pub fn new(window: usize) -> Self {
@@ -207,23 +225,42 @@ impl TrackJoiner {
             window: window.max(1),
             ids: BTreeMap::new(),
             latest_sst: None,
+            sst_first: BTreeMap::new(),
+            partners: BTreeMap::new(),
+            last_partner: None,
+            last_audio_conn: None,
             pending: VecDeque::new(),
         }
     }
 
-    /// Forget the SST side (done by `push_sst` when timestamps go back, as after an ODAS restart).
+    /// Forget the stored SST ids (done by `push_sst` when timestamps go back: ODAS restarted).
     pub fn reset_sst(&mut self) {
         self.ids.clear();
         self.latest_sst = None;
     }
 
-    /// Records the slot ids of one SST message and releases the audio it completes.
+    /// Records the slot ids of one SST message (SST connection 0) and releases the audio it completes.
     pub fn push_sst(&mut self, timestamp: u64, ids: Vec<u64>, out: &mut Vec<TrackAudio>) {
+        self.push_sst_from(0, timestamp, ids, out);
+    }
+
+    /// [`push_sst`](Self::push_sst) for a message that came on SST connection `conn`.
+    pub fn push_sst_from(
+        &mut self,
+        conn: u64,
+        timestamp: u64,
+        ids: Vec<u64>,
+        out: &mut Vec<TrackAudio>,
+    ) {
         if self.latest_sst.is_some_and(|l| timestamp <= l) {
             // Timestamps went back: ODAS restarted, the stored ids belong to the previous run.
             self.reset_sst();
         }
-        self.ids.insert(timestamp, ids);
+        self.sst_first.entry(conn).or_insert(timestamp);
+        while self.sst_first.len() > 64 {
+            self.sst_first.pop_first();
+        }
+        self.ids.insert(timestamp, (conn, ids));
         while self.ids.len() > (8 * self.window).max(8192) {
             self.ids.pop_first();
         }
@@ -231,22 +268,27 @@ impl TrackJoiner {
         self.drain(out);
     }
 
-    /// Adds one audio hop: released as soon as its SST message is known (in hop order); held
-    /// otherwise, and released unmatched once a later SST message shows its own will not come, or
-    /// when more than `window` hops wait.
+    /// Adds one audio hop (audio connection 0): released as soon as its SST message is known (in
+    /// hop order); held otherwise, and released unmatched once a later SST message shows its own
+    /// will not come, or when more than `window` hops wait.
     pub fn push_audio(&mut self, hop: AudioHop, out: &mut Vec<TrackAudio>) {
         self.push_audio_from(0, hop, out);
     }
 
-    /// [`push_audio`](Self::push_audio) for a hop that came on connection `conn`.
+    /// [`push_audio`](Self::push_audio) for a hop that came on audio connection `conn`.
     pub fn push_audio_from(&mut self, conn: u64, hop: AudioHop, out: &mut Vec<TrackAudio>) {
+        if self.last_audio_conn != Some(conn) {
+            self.last_audio_conn = Some(conn);
+            self.partners.entry(conn).or_insert((hop.timestamp(), None));
+        }
         self.pending.push_back((conn, hop));
         self.drain(out);
         while self.pending.len() > self.window {
-            let (_, hop) = self.pending.pop_front().unwrap();
-            let track_ids = self.ids.get(&hop.timestamp()).cloned();
+            let (c, hop) = self.pending.pop_front().unwrap();
+            let track_ids = self.lookup(c, hop.timestamp());
             out.push(TrackAudio { track_ids, hop });
         }
+        self.prune();
     }
 
     /// How many hops of connection `conn` are waiting for their SST message.
@@ -259,19 +301,63 @@ impl TrackJoiner {
         let (mine, rest): (VecDeque<_>, VecDeque<_>) =
             self.pending.drain(..).partition(|(c, _)| *c == conn);
         self.pending = rest;
-        for (_, hop) in mine {
-            let track_ids = self.ids.get(&hop.timestamp()).cloned();
+        for (c, hop) in mine {
+            let track_ids = self.lookup(c, hop.timestamp());
             out.push(TrackAudio { hop, track_ids });
         }
+        self.prune();
+    }
+
+    /// Releases everything held (end of stream).
+    pub fn flush(&mut self, out: &mut Vec<TrackAudio>) {
+        while let Some((c, hop)) = self.pending.pop_front() {
+            let track_ids = self.lookup(c, hop.timestamp());
+            out.push(TrackAudio { hop, track_ids });
+        }
+        self.prune();
+    }
+
+    /// The partner SST connection of audio connection `conn`, pairing it if possible now.
+    fn partner(&mut self, conn: u64) -> Option<u64> {
+        let (first, partner) = *self.partners.get(&conn)?;
+        if partner.is_some() {
+            return partner;
+        }
+        let found = self
+            .sst_first
+            .iter()
+            .rev()
+            .find(|(s, f)| {
+                self.last_partner.map_or(true, |p| **s > p) && f.abs_diff(first) <= PAIRING_GAP
+            })
+            .map(|(s, _)| *s);
+        if let Some(s) = found {
+            self.partners.insert(conn, (first, Some(s)));
+            self.last_partner = Some(s);
+        }
+        found
+    }
+
+    /// The slot ids for a hop of audio connection `conn` at `ts`, if known and from its partner.
+    fn lookup(&mut self, conn: u64, ts: u64) -> Option<Vec<u64>> {
+        let p = self.partner(conn)?;
+        self.ids
+            .get(&ts)
+            .filter(|(s, _)| *s >= p)
+            .map(|(_, ids)| ids.clone())
     }
 
     fn drain(&mut self, out: &mut Vec<TrackAudio>) {
-        while let Some((_, front)) = self.pending.front() {
+        while let Some(&(conn, ref front)) = self.pending.front() {
             let ts = front.timestamp();
-            let ids = self.ids.get(&ts).cloned();
+            let Some(p) = self.partner(conn) else { break };
+            let ids = self
+                .ids
+                .get(&ts)
+                .filter(|(s, _)| *s >= p)
+                .map(|(_, ids)| ids.clone());
             // Unmatched, it waits unless the SST side has already passed its hop with a gap. A hop
-            // older than every stored SST message waits too: after an ODAS restart the SST side may
-            // not have started over yet.
+            // older than every stored SST message waits too.
             let first = self.ids.first_key_value().map(|(k, _)| *k);
             if ids.is_none()
                 && (self.latest_sst.map_or(true, |l| ts > l) || first.map_or(true, |f| ts < f))
@@ -286,11 +372,16 @@ impl TrackJoiner {
         }
     }
 
-    /// Releases everything held (end of stream).
-    pub fn flush(&mut self, out: &mut Vec<TrackAudio>) {
-        while let Some((_, hop)) = self.pending.pop_front() {
-            let track_ids = self.ids.get(&hop.timestamp()).cloned();
-            out.push(TrackAudio { hop, track_ids });
+    /// Forgets audio connections that have nothing waiting and are not the current one.
+    fn prune(&mut self) {
+        if self.partners.len() > 8 {
+            let keep: Vec<u64> = self
+                .pending
+                .iter()
+                .map(|(c, _)| *c)
+                .chain(self.last_audio_conn)
+                .collect();
+            self.partners.retain(|c, _| keep.contains(c));
         }
     }
 }

@@ -580,7 +580,7 @@ fn decode(
                         for (j, audio_stream) in [(0, Stream::Separated), (1, Stream::Postfiltered)]
                         {
                             let mut jn = shared.joiners[j].lock().unwrap();
-                            jn.push_sst(ts, ids.clone(), &mut released);
+                            jn.push_sst_from(conn, ts, ids.clone(), &mut released);
                             for audio in released.drain(..) {
                                 ok = ok
                                     && send(

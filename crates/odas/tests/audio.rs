@@ -112,3 +112,74 @@ fn audio_follows_the_track_when_slots_change_owner() {
         (0..10).collect::<Vec<_>>()
     );
 }
+
+fn run(
+    j: &mut TrackJoiner,
+    conn: u64,
+    hops: std::ops::Range<u64>,
+    out: &mut Vec<odas::TrackAudio>,
+) {
+    for i in hops {
+        j.push_audio_from(conn, hop(i, 1), out);
+    }
+}
+
+#[test]
+fn after_an_odas_restart_audio_never_takes_the_old_runs_ids() {
+    let mut j = TrackJoiner::new(1024);
+    let mut out = Vec::new();
+    for ts in 1..=500 {
+        j.push_sst_from(1, ts, vec![7], &mut out);
+    }
+    run(&mut j, 1, 0..500, &mut out);
+    assert!(out.iter().all(|a| a.track_ids.as_deref() == Some(&[7][..])));
+    out.clear();
+    // ODAS restarts; its new audio connection is read before its new SST connection.
+    run(&mut j, 2, 0..20, &mut out);
+    assert!(out.is_empty(), "held until SST starts over");
+    for ts in 1..=20 {
+        j.push_sst_from(2, ts, vec![9], &mut out);
+    }
+    assert_eq!(out.len(), 20);
+    assert!(
+        out.iter().all(|a| a.track_ids.as_deref() == Some(&[9][..])),
+        "the new run's ids"
+    );
+}
+
+#[test]
+fn audio_that_reconnects_without_a_restart_is_unmatched_not_wrong() {
+    let mut j = TrackJoiner::new(64);
+    let mut out = Vec::new();
+    for ts in 1..=500 {
+        j.push_sst_from(1, ts, vec![ts], &mut out);
+    }
+    run(&mut j, 1, 0..500, &mut out);
+    out.clear();
+    // Every socket drops and reconnects; audio's hop count starts over while SST goes on.
+    run(&mut j, 2, 0..100, &mut out);
+    for ts in 501..=600 {
+        j.push_sst_from(2, ts, vec![ts], &mut out);
+    }
+    j.flush_from(2, &mut out);
+    assert_eq!(out.len(), 100);
+    assert!(out.iter().all(|a| a.track_ids.is_none()));
+}
+
+#[test]
+fn a_restart_with_sst_far_ahead_of_audio_still_pairs() {
+    let mut j = TrackJoiner::new(4096);
+    let mut out = Vec::new();
+    for ts in 1..=100 {
+        j.push_sst_from(1, ts, vec![1], &mut out);
+    }
+    run(&mut j, 1, 0..100, &mut out);
+    // ODAS restarts; its SST runs 600 hops ahead of its audio (a loaded reader).
+    for ts in 1..=600 {
+        j.push_sst_from(2, ts, vec![2], &mut out);
+    }
+    out.clear();
+    run(&mut j, 2, 0..600, &mut out);
+    assert_eq!(out.len(), 600);
+    assert!(out.iter().all(|a| a.track_ids.as_deref() == Some(&[2][..])));
+}
