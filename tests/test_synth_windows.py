@@ -12,7 +12,7 @@ from synth_helpers import library, needs_espeak
 from acousticdiffusion.dataset.episode import simulate_episode
 from acousticdiffusion.dataset.windows import batch_inputs
 from acousticdiffusion.odas.link_config import OdasConfig
-from acousticdiffusion.scenes.scene import Recipe, SceneConfig, sample_scene
+from acousticdiffusion.scenes.scene import Recipe, sample_scene
 from acousticdiffusion.sim.odas_format import sst_message, ssl_message
 from acousticdiffusion.windows import layout as L
 from acousticdiffusion.windows.assembler import OnlineAssembler, TickClock

@@ -23,10 +23,11 @@ from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.sim.doa import PHANTOM, SimSource, SimStream, simulate
 from acousticdiffusion.sim.odas_format import separated_hops, ssl_messages, sst_messages
 from acousticdiffusion.sim.params import SimParams
+from acousticdiffusion.windows.layout import DISTRACTOR_CLASSES
 from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 
 RECOGNITION_DELAY_S = 0.5
-DISTRACTOR_INDEX = {"domestic": 0, "laughter": 1, "music": 2, "instrument": 3, "telephone": 4}
+DISTRACTOR_INDEX = {c: i for i, c in enumerate(DISTRACTOR_CLASSES)}
 
 
 @dataclasses.dataclass

@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from acousticdiffusion import atomic
 from acousticdiffusion.tomlconfig import load
+from acousticdiffusion.windows import layout
 
 log = logging.getLogger(__name__)
 
@@ -35,7 +36,7 @@ SAMPLE_RATE = 16000
 HOP = 128
 CALLER_CLASSES = ("caller_female", "caller_male")
 SPEAKER_CLASSES = ("speech_female", "speech_male")
-DISTRACTOR_CLASSES = ("domestic", "laughter", "music", "instrument", "telephone")
+DISTRACTOR_CLASSES = layout.DISTRACTOR_CLASSES
 CLASSES = CALLER_CLASSES + SPEAKER_CLASSES + DISTRACTOR_CLASSES + ("noise",)
 FEMALE_VOICES = ("en-us+f3", "en+f2", "en+f4")
 MALE_VOICES = ("en-us+m3", "en+m1", "en+m3")

@@ -31,7 +31,7 @@ from acousticdiffusion.odas.link_config import ARRAY_FRAME
 from acousticdiffusion.sim.doa import SimSource, simulate
 from acousticdiffusion.sim.odas_format import ssl_messages, sst_messages
 from acousticdiffusion.sim.params import SimParams
-from acousticdiffusion.sim.stats import HOP_S, MIN_ACTIVITY, TruthSource, stream_stats, truth_from_json
+from acousticdiffusion.sim.stats import TruthSource, stream_stats, truth_from_json
 
 log = logging.getLogger(__name__)
 CAPTURES = ("caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller")
@@ -120,16 +120,17 @@ def summarize(stats: dict[str, dict[str, Any]]) -> dict[str, float]:
     }
 
 
-def moment_fit(real: dict[str, dict[str, Any]], base: SimParams) -> SimParams:
+def moment_fit(real: dict[str, dict[str, Any]], classes: dict[str, list[str]], base: SimParams) -> SimParams:
+    """``classes``: each capture's true source classes, in truth order."""
     pool = lambda key, names=CAPTURES: sum((real[n][key] for n in names), [])  # noqa: E731
     top = np.asarray(pool("ssl_top_err_deg"))
     top = top[np.abs(top) < 20.0]
-    single = [n for n in CAPTURES if sum(c != "telephone" for c in _truth_classes(n)) == 1]
-    multi = [n for n in CAPTURES if sum(c != "telephone" for c in _truth_classes(n)) >= 2]
-    det_speech = [d for n in single for d, s in zip(real[n]["ssl_source_detect"], _truth_classes(n)) if s != "telephone"]
-    det_multi = [d for n in multi for d, s in zip(real[n]["ssl_source_detect"], _truth_classes(n)) if s != "telephone"]
-    det_phone = [d for n in CAPTURES for d, s in zip(real[n]["ssl_source_detect"], _truth_classes(n)) if s == "telephone"]
-    pdet = float(np.mean(det_speech))
+    single = [n for n in CAPTURES if sum(c != "telephone" for c in classes[n]) == 1]
+    multi = [n for n in CAPTURES if sum(c != "telephone" for c in classes[n]) >= 2]
+    det_speech = [d for n in single for d, s in zip(real[n]["ssl_source_detect"], classes[n]) if s != "telephone"]
+    det_multi = [d for n in multi for d, s in zip(real[n]["ssl_source_detect"], classes[n]) if s != "telephone"]
+    det_phone = [d for n in CAPTURES for d, s in zip(real[n]["ssl_source_detect"], classes[n]) if s == "telephone"]
+    pdet = float(np.nanmean(det_speech))
     idle = np.asarray(pool("ssl_idle_energy"))
     src_e = np.asarray(pool("ssl_source_energy"))
     med = np.asarray(pool("track_median_err_deg", STATIC))
@@ -142,12 +143,12 @@ def moment_fit(real: dict[str, dict[str, Any]], base: SimParams) -> SimParams:
     active_s = sum(sum(real[n]["lifetime_s"]) for n in CAPTURES)
     dis = list(base.distractor_detectability)
     if det_phone:
-        dis[4] = round(float(np.mean(det_phone)) / pdet, 3)
+        dis[4] = round(float(np.nanmean(det_phone)) / pdet, 3)
     phantoms = sum(real[n]["phantoms"] for n in CAPTURES)
     return dataclasses.replace(
         base,
         ssl_detect_prob=round(pdet, 3),
-        ssl_multi_source_factor=round(float(np.mean(det_multi)) / pdet, 3) if det_multi else base.ssl_multi_source_factor,
+        ssl_multi_source_factor=round(float(np.nanmean(det_multi)) / pdet, 3) if det_multi else base.ssl_multi_source_factor,
         ssl_sigma_deg=round(float(1.4826 * np.median(np.abs(top - np.median(top)))), 2),
         ssl_energy_mean=round(float(src_e.mean()), 3), ssl_energy_std=round(float(src_e.std()), 3),
         clutter_energy_mean=round(float(idle.mean()), 3), clutter_energy_std=round(float(idle.std()), 3),
@@ -164,13 +165,6 @@ def moment_fit(real: dict[str, dict[str, Any]], base: SimParams) -> SimParams:
         dropout_rate_per_s=round(math.log(2.0) / active_s, 4),
         distractor_detectability=tuple(dis),  # type: ignore[arg-type]
     )
-
-
-_CLASSES: dict[str, list[str]] = {}
-
-
-def _truth_classes(name: str) -> list[str]:
-    return _CLASSES[name]
 
 
 def _rot_error_series(sst: dict[str, np.ndarray], truth: list[TruthSource]) -> np.ndarray:
@@ -239,16 +233,13 @@ def simulated_summaries(real_raw: dict[str, Any], params: SimParams, seeds: int,
 
 
 def run_fit(captures: Path | None, docs: Path | None, seeds: int) -> dict[str, Any]:
-    import json
-
     root = Path(captures) if captures else default_captures_dir()
     docs = Path(docs) if docs else Path(__file__).resolve().parents[3] / "docs"
-    for name in CAPTURES:
-        _CLASSES[name] = [s["class"] for s in json.loads((root / name / "truth.json").read_text())["sources"]]
     real_raw = load_real(root)
+    classes = {n: [s.cls for s in real_raw[n][2]] for n in CAPTURES}
     real = {n: stream_stats(*real_raw[n]) for n in CAPTURES}
     real_sum = summarize(real)
-    params = moment_fit(real, SimParams())
+    params = moment_fit(real, classes, SimParams())
     params, grid = grid_fit(real_raw, real, params)
     sums, sim_stats = simulated_summaries(real_raw, params, seeds)
     table = {}

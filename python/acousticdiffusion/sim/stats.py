@@ -182,8 +182,8 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
         dd = np.abs(_wrap_deg(s_az - sz[k][:, None]))  # (N, P)
         hit = dd <= 10.0
         on = sa[k]
+        det.append(float(np.mean(hit[on].any(axis=1))) if on.any() else float("nan"))  # one entry per source
         if on.any():
-            det.append(float(np.mean(hit[on].any(axis=1))))
             near.extend(e[on][hit[on]].tolist())
     out["ssl_source_detect"] = det
     out["ssl_source_energy"] = near
