@@ -252,6 +252,51 @@ fn an_old_connections_last_messages_come_before_the_new_ones() {
 }
 
 #[test]
+fn postfiltered_audio_is_joined_with_sst_too() {
+    let cfg = ListenerConfig {
+        postfiltered_port: Some(0),
+        separated_port: None,
+        ssl_port: None,
+        ..ephemeral()
+    };
+    let l = Listener::start(cfg).unwrap();
+    assert_eq!(l.port(Stream::Separated), None);
+    let sst = read("caller_vs_speaker", "sst.json");
+    let raw = read("caller_vs_speaker", "separated.raw");
+    let msgs = messages(&sst);
+    let mut s = TcpStream::connect(("127.0.0.1", l.port(Stream::Sst).unwrap())).unwrap();
+    let mut a = TcpStream::connect(("127.0.0.1", l.port(Stream::Postfiltered).unwrap())).unwrap();
+    for i in 0..300 {
+        a.write_all(&raw[i * 1024..(i + 1) * 1024]).unwrap();
+        s.write_all(msgs[i]).unwrap();
+    }
+    let evs = collect(&l, |e| {
+        e.iter()
+            .filter(|e| matches!(e, LinkEvent::Audio { .. }))
+            .count()
+            == 300
+    });
+    let ids: std::collections::HashMap<u64, Vec<u64>> = evs
+        .iter()
+        .filter_map(|e| {
+            if let LinkEvent::Sst(m) = e {
+                Some((m.timestamp, m.track_ids()))
+            } else {
+                None
+            }
+        })
+        .collect();
+    for e in &evs {
+        if let LinkEvent::Audio { stream, audio } = e {
+            assert_eq!(*stream, Stream::Postfiltered);
+            assert_eq!(audio.track_ids.as_ref(), ids.get(&audio.hop.timestamp()));
+        }
+    }
+    let st = l.status();
+    assert_eq!((st[3].messages, st[3].bytes), (300, 300 * 1024));
+}
+
+#[test]
 fn a_taken_port_is_an_error_naming_it() {
     let a = Listener::start(ephemeral()).unwrap();
     let cfg = ListenerConfig {
