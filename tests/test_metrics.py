@@ -44,6 +44,8 @@ def test_distractor_at_19_deg_and_nearest_is_not_rejected() -> None:
     # at 19 deg but the caller is nearer (10 deg): rejected
     sources_c = np.stack([at(10.0), at(19.0)])[None]
     assert M.distractor_rejected(path, distractor, sources_c, mask)[0]
+    # a path that does not move chooses nothing
+    assert M.distractor_rejected(np.zeros((1, 80, 2)), at(0.0)[None], at(0.0)[None, None], np.ones((1, 1), bool))[0]
 
 
 def test_caller_directed_and_preference() -> None:

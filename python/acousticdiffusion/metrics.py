@@ -70,15 +70,19 @@ def caller_directed(paths: npt.ArrayLike, caller: npt.ArrayLike, others: npt.Arr
 
 
 def distractor_rejected(paths: npt.ArrayLike, distractor: npt.ArrayLike, sources: npt.ArrayLike,
-                        sources_mask: npt.ArrayLike, gate_deg: float = 20.0) -> npt.NDArray[np.bool_]:
+                        sources_mask: npt.ArrayLike, gate_deg: float = 20.0,
+                        min_displacement: float = 0.05) -> npt.NDArray[np.bool_]:
     """Paper's rejection: the distractor is NOT both the nearest source in bearing to the end point
     and within ``gate_deg`` of it. ``sources`` (N, M, 2) are all sources of the window (the
-    distractor included), ``distractor`` (N, 2) the one being scored."""
-    end = bearing_of(np.asarray(paths, np.float64)[:, -1])
+    distractor included), ``distractor`` (N, 2) the one being scored. A path whose end point stays
+    within ``min_displacement`` of the robot has no direction and rejects every distractor."""
+    p_end = np.asarray(paths, np.float64)[:, -1]
+    moved = np.hypot(p_end[:, 0], p_end[:, 1]) >= min_displacement
+    end = bearing_of(p_end)
     e_d = np.abs(wrap(end - bearing_of(distractor)))
     e_all = np.where(np.asarray(sources_mask, bool), np.abs(wrap(end[:, None] - bearing_of(sources))), np.inf)
     nearest = e_d <= e_all.min(axis=1, initial=np.inf)
-    return ~(nearest & (e_d <= math.radians(gate_deg)))
+    return ~(moved & nearest & (e_d <= math.radians(gate_deg)))
 
 
 def prefers(paths: npt.ArrayLike, a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.bool_]:
