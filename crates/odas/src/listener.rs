@@ -361,7 +361,9 @@ fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: SyncSend
                     .name(format!("odas-read-{}-{conn}", stream.name()))
                     .spawn(move || read_loop(sh, stream, conn, sock, tx2));
                 if let Ok(h) = spawned {
-                    shared.threads.lock().unwrap().push(h);
+                    let mut threads = shared.threads.lock().unwrap();
+                    threads.retain(|t| !t.is_finished()); // readers of connections that ended
+                    threads.push(h);
                 }
             }
             Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => {
