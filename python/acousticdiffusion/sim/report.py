@@ -127,13 +127,22 @@ def write_report(docs: Path, fit: dict[str, Any], real: dict[str, Any], sim: lis
     rows = []
     for k, v in fit["params"].items():
         if k in HOW:
-            val = v if not isinstance(v, float) else round(v, 4)
+            val = f"{v:.4g}" if isinstance(v, float) else v
             rows.append(f"| `{k}` | {val} | {HOW[k]} |")
     stats = []
     for k, r in fit["statistics"].items():
         stats.append(f"| {k} | {r['real']} | {r['sim_mean']} | {r['sim_min']} .. {r['sim_max']} | {r['tolerance']} {r['unit']} | "
                      f"{'yes' if r['within'] else '**no**'} |")
     n_ok = sum(r["within"] for r in fit["statistics"].values())
+    from acousticdiffusion.sim.fit import STATIC
+
+    med = [m for c in STATIC for m in real[c]["track_median_err_deg"]]
+    biases = ", ".join(f"{m:+.1f}" for m in med)
+    bias_mean = float(np.mean(med)) if med else float("nan")
+    out = [k for k, r in fit["statistics"].items() if not r["sim_min"] <= r["real"] <= r["sim_max"]]
+    outside = ("The real value lies outside the simulated range for: " + ", ".join(f"`{k}`" for k in out)
+               + " (within tolerance of the simulated mean, but the simulator does not reproduce it run for run)."
+               if out else "Every real value lies inside the simulated range.")
     text = f"""# The DoA simulator and its fit to real ODAS
 
 Code: `python/acousticdiffusion/sim/` (`doa.py` model, `odas_format.py` serialization, `stats.py`,
@@ -191,6 +200,8 @@ min .. max of the simulated runs; `tests/test_synth_sim.py` checks that fresh si
 |---|---|---|---|---|---|
 {chr(10).join(stats)}
 
+{outside}
+
 Tracker grid (rotating capture, mean |sim - real| per-hop error): best {round(fit['grid']['tracker_cost_deg'], 2)} deg.
 
 ![bearing error](img/{plots[0]})
@@ -205,6 +216,10 @@ Tracker grid (rotating capture, mean |sim - real| per-hop error): best {round(fi
   uncertainty; their rates are estimates from few or no events.
 * The tracker lag is an alpha-beta filter, not ODAS's Kalman filter; it reproduces the size of the
   lag while turning and the coasting in pauses (plot above), not its exact shape.
+* Per-track azimuth biases are drawn with zero mean and the measured spread; the real static tracks'
+  median errors were {biases} deg (mean {bias_mean:+.1f}): a systematic offset of one synthetic
+  rendering through ODAS is not evidence about the robot's array, so it is not built in (it shows
+  as the shifted real histogram above).
 * The optional high-fidelity mode (pyroomacoustics rendering + SRP-PHAT) is not implemented.
 """
     return atomic.write_text(docs / "simulator.md", text)
