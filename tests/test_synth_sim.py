@@ -137,11 +137,10 @@ def test_statistics_within_the_published_fit() -> None:
     assert {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(SimParams()).items()} == published["params"]
     assert all(row["within"] for row in published["statistics"].values()), "the published fit has a statistic outside tolerance"
     real_raw = fit.load_real(CAPTURES)
-    sums, _ = fit.simulated_summaries(real_raw, SimParams(), seeds=6, seed0=777)  # a mean over runs: rare events vary
+    sums, _ = fit.simulated_summaries(real_raw, SimParams(), seeds=8, seed0=777)
     for key, row in published["statistics"].items():
-        value = float(np.mean([s[key] for s in sums]))
-        span = row["sim_max"] - row["sim_min"]
-        assert row["sim_min"] - 0.25 * span - 1e-9 <= value <= row["sim_max"] + 0.25 * span + 1e-9, (key, value, row)
+        value = float(np.median([s[key] for s in sums]))  # rare events make single runs heavy-tailed
+        assert row["sim_p10"] - 1e-9 <= value <= row["sim_p90"] + 1e-9, (key, value, row)
 
 
 @needs_captures

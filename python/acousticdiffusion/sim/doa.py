@@ -117,9 +117,10 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
     ssl[:, :, :3] = unit(c_az, c_el)
     ssl[:, :, 3] = c_e
     order = np.argsort(rng.random((n, P)), axis=1)  # random pot order per hop
+    deciles = np.linspace(0.0, 1.0, len(p.ssl_energy_quantiles))
     for h in np.nonzero(detected.any(axis=0))[0] if sources else []:
         det = [i for i in range(len(sources)) if detected[i, h]]
-        energies = [float(np.clip(rng.normal(p.ssl_energy_mean, p.ssl_energy_std) * sources[i].level, 0.0, 1.0)) for i in det]
+        energies = [float(np.clip(np.interp(rng.random(), deciles, p.ssl_energy_quantiles) * sources[i].level, 0.0, 1.0)) for i in det]
         keep = np.argsort(energies)[::-1][:P]
         for rank, k in enumerate(keep):
             i = det[k]

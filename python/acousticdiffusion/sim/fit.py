@@ -52,6 +52,7 @@ TOLERANCES: dict[str, tuple[float, str]] = {
     "activity_on_frac": (0.1, ""),
     "ssl_within10": (0.08, ""),
     "ssl_source_energy_mean": (0.08, ""),
+    "ssl_source_peak_energy_mean": (0.05, ""),
     "ssl_idle_energy_mean": (0.02, ""),
     "ssl_idle_high_elev_frac": (0.1, ""),
     "ssl_near_vertical_pot_frac": (0.03, ""),
@@ -114,6 +115,7 @@ def summarize(stats: dict[str, dict[str, Any]]) -> dict[str, float]:
         "activity_on_frac": mean(pool("activity_on_frac")),
         "ssl_within10": mean([s["ssl_within10"] for s in stats.values()]),
         "ssl_source_energy_mean": mean(pool("ssl_source_energy")),
+        "ssl_source_peak_energy_mean": mean(pool("ssl_source_peak_energy")),
         "ssl_idle_energy_mean": mean(pool("ssl_idle_energy")),
         "ssl_idle_high_elev_frac": mean([s["ssl_idle_high_elev_frac"] for s in stats.values()]),
         "ssl_near_vertical_pot_frac": mean([s["ssl_near_vertical_pot_frac"] for s in stats.values()]),
@@ -132,7 +134,7 @@ def moment_fit(real: dict[str, dict[str, Any]], classes: dict[str, list[str]], b
     det_phone = [d for n in CAPTURES for d, s in zip(real[n]["ssl_source_detect"], classes[n]) if s == "telephone"]
     pdet = float(np.nanmean(det_speech))
     idle = np.asarray(pool("ssl_idle_energy"))
-    src_e = np.asarray(pool("ssl_source_energy"))
+    peak = np.asarray(pool("ssl_source_peak_energy"))
     med = np.asarray(pool("track_median_err_deg", STATIC))
     jit = np.asarray(pool("track_jitter_deg", STATIC))
     elv = np.asarray(pool("track_elev_err_deg"))
@@ -150,7 +152,7 @@ def moment_fit(real: dict[str, dict[str, Any]], classes: dict[str, list[str]], b
         ssl_detect_prob=round(pdet, 3),
         ssl_multi_source_factor=round(float(np.nanmean(det_multi)) / pdet, 3) if det_multi else base.ssl_multi_source_factor,
         ssl_sigma_deg=round(float(1.4826 * np.median(np.abs(top - np.median(top)))), 2),
-        ssl_energy_mean=round(float(src_e.mean()), 3), ssl_energy_std=round(float(src_e.std()), 3),
+        ssl_energy_quantiles=tuple(round(float(q), 3) for q in np.percentile(peak, np.linspace(0, 100, 11))),  # type: ignore[arg-type]
         clutter_energy_mean=round(float(idle.mean()), 3), clutter_energy_std=round(float(idle.std()), 3),
         clutter_high_elev_frac=round(float(np.mean([real[n]["ssl_idle_high_elev_frac"] for n in CAPTURES])), 3),
         track_bias_sigma_deg=round(float(np.sqrt(np.mean(med**2))), 2),
@@ -247,6 +249,7 @@ def run_fit(captures: Path | None, docs: Path | None, seeds: int) -> dict[str, A
         vals = np.array([s[key] for s in sums])
         table[key] = {"real": round(real_sum[key], 4), "sim_mean": round(float(vals.mean()), 4),
                       "sim_min": round(float(vals.min()), 4), "sim_max": round(float(vals.max()), 4),
+                      "sim_p10": round(float(np.percentile(vals, 10)), 4), "sim_p90": round(float(np.percentile(vals, 90)), 4),
                       "tolerance": tol, "unit": unit, "within": bool(abs(vals.mean() - real_sum[key]) <= tol)}
     fit = {"params": dataclasses.asdict(params), "statistics": table, "seeds": seeds, "grid": grid,
            "captures": list(CAPTURES)}

@@ -29,17 +29,18 @@ class SimParams:
     """Azimuth noise of a source's potential (fitted, robust std of top-pot errors)."""
     ssl_elev_bias_deg: float = 0.0
     ssl_elev_sigma_deg: float = 8.0
-    ssl_energy_mean: float = 0.392
-    ssl_energy_std: float = 0.211
-    """Energy of a source's potential at 0 dB relative level (fitted)."""
+    ssl_energy_quantiles: tuple[float, float, float, float, float, float, float, float, float, float, float] = (
+        0.01, 0.256, 0.366, 0.428, 0.471, 0.511, 0.56, 0.618, 0.66, 0.725, 0.89)
+    """Deciles (0, 10, ..., 100 %) of a sounding source's potential energy at reference level: the
+    strongest potential within 10 deg of the source in each hop (fitted; sampled by inverse CDF)."""
     clutter_energy_mean: float = 0.055
     clutter_energy_std: float = 0.038
     """Energy of clutter potentials (fitted on hops with no source active)."""
     clutter_high_elev_frac: float = 0.228
     """Share of clutter potentials drawn at 50-90 deg elevation (the rest 5-50 deg; fitted)."""
     # --- SST (tracks) ---
-    probation_hops: int = 16
-    probation_frac: float = 0.7
+    probation_hops: int = 25
+    probation_frac: float = 0.6
     """A track is confirmed (appears in SST) once its source produced potentials in at least
     ``probation_frac`` of the last ``probation_hops`` hops since its previous track died (fitted on the
     birth delays); a hard-to-localize source (narrowband tone) never gets through probation."""

@@ -14,8 +14,7 @@ from acousticdiffusion.sim.stats import HOP_S
 HOW = {
     "ssl_detect_prob": "share of a sounding source's hops with a potential within 10 deg (speech sources)",
     "ssl_sigma_deg": "robust std (1.4826 MAD) of the strongest potential's error, |err| < 20 deg",
-    "ssl_energy_mean": "mean energy of potentials within 10 deg of a sounding source",
-    "ssl_energy_std": "their std",
+    "ssl_energy_quantiles": "deciles of the strongest potential's energy within 10 deg of a sounding source",
     "clutter_energy_mean": "mean energy of potentials in hops with no source sounding",
     "clutter_energy_std": "their std",
     "clutter_high_elev_frac": "share of idle potentials at >= 50 deg elevation",
@@ -159,7 +158,7 @@ whether it sounds (from its library clip). Then:
 
 * **SSL**: 4 potentials per hop, unsorted. A sounding source yields a potential with probability
   `ssl_detect_prob` x class detectability, azimuth noise `ssl_sigma_deg`, energy
-  N(`ssl_energy_mean`, `ssl_energy_std`) x its level; the rest are **clutter**: uniform azimuth,
+  drawn from the fitted deciles `ssl_energy_quantiles` x its level; the rest are **clutter**: uniform azimuth,
   low (5-50 deg) or high (50-90 deg) elevation, idle energy. The first message is ODAS's dummy
   `(0, 0, 1), E = 0`.
 * **SST**: 4 slots. **Birth delay / probation**: a track appears once its source's potentials fill
@@ -194,7 +193,8 @@ real room, robot noise or real voices.
 ## Simulated vs real ({fit['seeds']} simulated runs of each capture scene, same truth)
 
 {n_ok} of {len(fit['statistics'])} statistics are within their tolerance of the real value. "range" is
-min .. max of the simulated runs; `tests/test_synth_sim.py` checks that fresh simulations stay in it.
+min .. max of the simulated runs; `tests/test_synth_sim.py` checks that the median of 8 fresh runs
+(other seeds) lies between the published 10th and 90th percentiles of the runs.
 
 | statistic | real | simulated mean | range | tolerance | within |
 |---|---|---|---|---|---|

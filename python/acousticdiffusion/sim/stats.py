@@ -177,7 +177,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
     top_err = d[best, r][any_on]
     out["ssl_top_err_deg"] = top_err[np.isfinite(top_err)].tolist()
     out["ssl_within10"] = float(np.mean(np.abs(top_err) <= 10.0)) if top_err.size else float("nan")
-    near, det = [], []
+    near, det, peak = [], [], []
     for k, s in enumerate(truth):
         dd = np.abs(_wrap_deg(s_az - sz[k][:, None]))  # (N, P)
         hit = dd <= 10.0
@@ -185,8 +185,12 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
         det.append(float(np.mean(hit[on].any(axis=1))) if on.any() else float("nan"))  # one entry per source
         if on.any():
             near.extend(e[on][hit[on]].tolist())
+            if s.cls != "telephone":
+                pk = np.where(hit, e, -1.0).max(axis=1)[on]
+                peak.extend(pk[pk >= 0].tolist())
     out["ssl_source_detect"] = det
     out["ssl_source_energy"] = near
+    out["ssl_source_peak_energy"] = peak
     idle = ~any_on
     out["ssl_idle_energy"] = e[idle].ravel().tolist()
     out["ssl_idle_high_elev_frac"] = float(np.mean(s_el[idle] >= 50.0)) if idle.any() else float("nan")
