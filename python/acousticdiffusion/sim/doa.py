@@ -68,6 +68,15 @@ def _wrap(a: F64 | float) -> F64:
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def _wrap1(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _unit1(az: float, el: float) -> tuple[float, float, float]:
+    ce = math.cos(el)
+    return ce * math.cos(az), ce * math.sin(az), math.sin(el)
+
+
 @dataclasses.dataclass
 class _Track:
     tid: int
@@ -118,17 +127,22 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
     ssl[:, :, 3] = c_e
     order = np.argsort(rng.random((n, P)), axis=1)  # random pot order per hop
     deciles = np.linspace(0.0, 1.0, len(p.ssl_energy_quantiles))
-    for h in np.nonzero(detected.any(axis=0))[0] if sources else []:
-        det = [i for i in range(len(sources)) if detected[i, h]]
-        energies = [float(np.clip(np.interp(rng.random(), deciles, p.ssl_energy_quantiles) * sources[i].level, 0.0, 1.0)) for i in det]
-        keep = np.argsort(energies)[::-1][:P]
-        for rank, k in enumerate(keep):
-            i = det[k]
-            el = sources[i].el[h] + rng.normal(p.ssl_elev_bias_deg, p.ssl_elev_sigma_deg) * d2r
-            el = float(np.clip(el, 0.0, 89.0 * d2r))
-            j = order[h, rank]
-            ssl[h, j, :3] = unit(meas[i, h], el)
-            ssl[h, j, 3] = energies[k]
+    if sources:
+        k = len(sources)
+        levels = np.array([s.level for s in sources])[:, None]
+        energy = np.clip(np.interp(rng.random((k, n)), deciles, p.ssl_energy_quantiles) * levels, 0.0, 1.0)
+        elev = np.stack([s.el for s in sources]) + rng.normal(p.ssl_elev_bias_deg, p.ssl_elev_sigma_deg, (k, n)) * d2r
+        elev = np.clip(elev, 0.0, 89.0 * d2r)
+        masked = np.where(detected, energy, -1.0)
+        ranked = np.argsort(-masked, axis=0, kind="stable")  # strongest detected sources first
+        cols = np.arange(n)
+        for r in range(min(P, k)):
+            src = ranked[r]
+            ok = masked[src, cols] >= 0.0
+            h = cols[ok]
+            j = order[h, r]
+            ssl[h, j, :3] = unit(meas[src[ok], h], elev[src[ok], h])
+            ssl[h, j, 3] = energy[src[ok], h]
     if n:
         ssl[0] = (0.0, 0.0, 1.0, 0.0)  # ODAS's first message is a dummy
 
@@ -215,11 +229,11 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
             else:
                 s = sources[t.source]
                 if detected[t.source, h]:
-                    innov = float(_wrap(meas[t.source, h] - t.est))
-                    t.est = float(_wrap(t.est + p.track_alpha * innov + t.vel))
+                    innov = _wrap1(float(meas[t.source, h]) - t.est)
+                    t.est = _wrap1(t.est + p.track_alpha * innov + t.vel)
                     t.vel += p.track_beta * innov
                 else:
-                    t.est = float(_wrap(t.est + t.vel))
+                    t.est = _wrap1(t.est + t.vel)
                     t.vel *= p.coast_decay
                 active = bool(s.active[h])
                 on_frac = p.duplicate_activity_frac if t.duplicate else p.activity_on_frac
@@ -227,7 +241,7 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
                 rho = p.track_jitter_corr
                 t.jitter = rho * t.jitter + math.sqrt(1.0 - rho * rho) * float(rng.normal(0.0, p.track_jitter_deg * d2r))
                 az_rep = t.est + t.bias + t.jitter
-                el_rep = float(np.clip(s.el[h] + t.el, 0.0, 89.0 * d2r))
+                el_rep = min(max(float(s.el[h]) + t.el, 0.0), 89.0 * d2r)
                 if active and not t.duplicate and rng.random() < dropout_p:
                     del tracks[tid]
                     has_track[t.source] = False
@@ -245,7 +259,7 @@ def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generat
                     since[t.source] = h + 1
                 continue
             sst_id[h, t.slot] = tid
-            sst_xyz[h, t.slot] = unit(az_rep, el_rep)
+            sst_xyz[h, t.slot] = _unit1(az_rep, el_rep)
             sst_act[h, t.slot] = act
     ts = np.arange(first_timestamp, first_timestamp + n, dtype=np.int64)
     sep = _separated(sources, sst_id, track_source, p) if sources and all(s.audio is not None for s in sources) else None

@@ -192,7 +192,7 @@ def grid_fit(real_raw: dict[str, Any], real: dict[str, dict[str, Any]], params: 
             p = dataclasses.replace(params, probation_hops=hops, probation_frac=frac)
             births = []
             for name in CAPTURES:
-                for k in range(seeds):
+                for k in range(2 * seeds):  # a mean of few short delays: more runs than the tracker grid
                     ssl, sst = simulate_capture(real_raw[name][2], p, FIT_SEED + 100 * k)
                     births += stream_stats(ssl, sst, real_raw[name][2])["birth_delay_s"]
             cost = abs(float(np.mean(births)) - target_birth) if births else 1e9

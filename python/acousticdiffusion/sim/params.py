@@ -39,7 +39,7 @@ class SimParams:
     clutter_high_elev_frac: float = 0.228
     """Share of clutter potentials drawn at 50-90 deg elevation (the rest 5-50 deg; fitted)."""
     # --- SST (tracks) ---
-    probation_hops: int = 25
+    probation_hops: int = 16
     probation_frac: float = 0.6
     """A track is confirmed (appears in SST) once its source produced potentials in at least
     ``probation_frac`` of the last ``probation_hops`` hops since its previous track died (fitted on the

@@ -153,6 +153,7 @@ class WindowBuilder:
         theta, kappa, chan = self._rays
         if theta:
             rays = np.asarray(f.ray_maps(np.asarray(theta), np.asarray(kappa), np.asarray(chan, dtype=np.int64)), dtype=np.float32)
+            rays = np.clip(rays, 0.0, 1.0)  # the core's fast exp can exceed 1 by a few ulp-scale 1e-6
         else:
             rays = np.zeros((3, L.BEV_SIZE, L.BEV_SIZE), dtype=np.float32)
         bev = np.concatenate([norm, rays]).astype(np.float32)
