@@ -42,7 +42,8 @@ pub(crate) fn ray_maps(geom: &ViewGeometry, bearings: &[Bearing], out: &mut [f32
         let dst = &mut out[c * cells..(c + 1) * cells];
         for ((o, &ux), &uy) in dst.iter_mut().zip(&geom.ux).zip(&geom.uy) {
             // Out-of-range cells have ux = uy = 0 and are masked below.
-            let v = exp_f32(kc * ux + ks * uy - k);
+            // cos(phi - theta) <= 1, but its rounded form can exceed 1 by an ulp: keep maps in [0, 1]
+            let v = exp_f32(kc * ux + ks * uy - k).min(1.0);
             let inside = ux != 0.0 || uy != 0.0;
             let v = if inside { v } else { 0.0 };
             *o = o.max(v);

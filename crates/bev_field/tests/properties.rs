@@ -191,4 +191,7 @@ fn ray_maps_peak_on_the_bearing() {
     let off = neutral[(n - 10) * n + n / 2];
     assert!(on > 0.9 && off < 1e-6, "on {on} off {off}");
     assert!(neutral.iter().all(|&v| (0.0..=1.0).contains(&v)));
+    // many bearings at random angles, high kappa: still never above 1
+    let many: Vec<Bearing> = (0..50).map(|k| Bearing::new(k as f64 * 0.1237, 500.0, Channel::Attract)).collect();
+    assert!(f.ray_maps(&many).unwrap().iter().all(|&v| (0.0..=1.0).contains(&v)));
 }

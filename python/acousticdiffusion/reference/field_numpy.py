@@ -223,6 +223,6 @@ class NumpyBevField:
         inside = (self.view_ux != 0) | (self.view_uy != 0)
         for t, k, ch in zip(np.asarray(theta, float), np.asarray(kappa, float), np.asarray(channel, int)):
             kc, ks, kk = F32(k * math.cos(t)), F32(k * math.sin(t)), F32(k)
-            v = np.exp((kc * self.view_ux + ks * self.view_uy - kk).astype(np.float64)).astype(F32)
+            v = np.minimum(np.exp((kc * self.view_ux + ks * self.view_uy - kk).astype(np.float64)), 1.0).astype(F32)
             out[ch] = np.maximum(out[ch], np.where(inside, v, F32(0.0)))
         return out
