@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),
     "train": ("acousticdiffusion.policy.train_cli", "train the diffusion policy on a synthesized dataset (resumable)"),
     "export": ("acousticdiffusion.policy.export_cli", "export a trained policy to ONNX for the torch-free runtime"),
+    "evaluate-policy": ("acousticdiffusion.policy.evaluate_cli", "offline Tables II and III of exported policies on a val split"),
 }
 
 
