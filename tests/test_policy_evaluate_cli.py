@@ -32,3 +32,4 @@ def test_evaluate_policy_reports_both_tables(tmp_path: Path) -> None:
     assert 0.0 <= t3["bearing_error_deg"]["mean"] <= 180.0 and t3["bearing_error_deg"]["std"] >= 0.0
     md = (out / "results.md").read_text()
     assert "Table III" in md and "11.20 ± 0.33" in md and "Table II" in md and "89.20 ± 0.81" in md
+    assert results["expert"]["table3"]["ade_m"]["mean"] == 0.0 and "| expert |" in md

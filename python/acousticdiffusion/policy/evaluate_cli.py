@@ -52,9 +52,11 @@ def _paper(v: tuple) -> str:
 def report(results: dict[str, Any], val: Path, seeds: list[int]) -> str:
     lines = [f"Validation split `{val}` ({results['windows']} windows), sampling seeds {seeds}, mean ± sample std over "
              "seeds, onnxruntime path, no ODAS steering.", ""]
-    lines += ["### Table III: prediction target", "", "| metric | " + " | ".join(
-        f"{name} ({m['prediction']}) | paper" for name, m in results["models"].items()) + " |",
-        "|---|" + "---|---|" * len(results["models"])]
+    lines += ["### Table III: prediction target", "",
+              "The expert column scores the supervision itself on the same windows: the ceiling an imitating",
+              "policy can reach on this data (the paper does not report it).", "",
+              "| metric | " + " | ".join(f"{name} ({m['prediction']}) | paper" for name, m in results["models"].items())
+              + " | expert |", "|---|" + "---|---|" * len(results["models"]) + "---|"]
     keys = [("bearing_error_deg", "Bearing error (deg) ↓", 2), ("caller_directed_pct", "Caller-directed (%) ↑", 2),
             ("within_30deg_pct", "Within 30 deg (%) ↑", 2), ("ade_m", "ADE (m) ↓", 3), ("fde_m", "FDE (m) ↓", 3),
             ("roughness_vs_expert", "Roughness / expert ↓", 2)]
@@ -62,20 +64,25 @@ def report(results: dict[str, Any], val: Path, seeds: list[int]) -> str:
         row = [label]
         for m in results["models"].values():
             row += [_fmt(m["table3"][key], digits), _paper(PAPER_T3[m["prediction"]][key])]
+        row.append(f"{results['expert']['table3'][key]['mean']:.{digits}f}")
         lines.append("| " + " | ".join(row) + " |")
     for name, m in results["models"].items():
         t2 = m["table2"]
-        lines += ["", f"### Table II: human-directed navigation ({name})", "", "| source class | N (ours / paper) | rate % (ours) | paper |",
-                  "|---|---|---|---|"]
+        e2 = results["expert"]["table2"]
+        lines += ["", f"### Table II: human-directed navigation ({name})", "",
+                  "| source class | N (ours / paper) | rate % (ours) | paper | expert |", "|---|---|---|---|---|"]
         for voice, (pm, ps, pn) in PAPER_T2["alignment_45deg_pct"].items():
             s = t2["alignment_45deg_pct"][voice]
-            lines.append(f"| caller alignment within 45 deg, {voice} | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} |")
+            lines.append(f"| caller alignment within 45 deg, {voice} | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} "
+                         f"| {e2['alignment_45deg_pct'][voice].get('mean', float('nan')):.2f} |")
         for cls, (pm, ps, pn) in PAPER_T2["rejection_pct"].items():
             s = t2["rejection_pct"][cls]
-            lines.append(f"| distractor rejection, {cls} | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} |")
+            lines.append(f"| distractor rejection, {cls} | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} "
+                         f"| {e2['rejection_pct'][cls].get('mean', float('nan')):.2f} |")
         pm, ps, pn = PAPER_T2["help_vs_competing_pct"]
         s = t2["help_vs_competing_pct"]
-        lines.append(f"| HELP caller over competing speaker | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} |")
+        lines.append(f"| HELP caller over competing speaker | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} "
+                     f"| {e2['help_vs_competing_pct'].get('mean', float('nan')):.2f} |")
         if "no_caller" in t2:
             nc = t2["no_caller"]
             lines.append(f"| no caller: median end-point displacement (m) | {nc['n']} / 118 | "
@@ -92,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
 
     manifest, windows = load_dataset(args.val)
     results: dict[str, Any] = {"val": str(args.val), "windows": int(windows["bev"].shape[0]), "seeds": args.seeds,
-                               "models": {}}
+                               "models": {}, "expert": {"table3": table3([windows["target"]], windows),
+                                                        "table2": table2([windows["target"]], windows)}}
     for folder in args.model:
         pol = OnnxPolicy(folder, threads=args.threads, expect={"layout_version": manifest["layout_version"]})
         samples = []
