@@ -84,10 +84,12 @@ def report(results: dict[str, Any], val: Path, seeds: list[int]) -> str:
         lines.append(f"| HELP caller over competing speaker | {s['n']} / {pn} | {_fmt(s)} | {pm:.2f} ± {ps:.2f} "
                      f"| {e2['help_vs_competing_pct'].get('mean', float('nan')):.2f} |")
         if "no_caller" in t2:
-            nc = t2["no_caller"]
+            nc, enc = t2["no_caller"], e2["no_caller"]
             lines.append(f"| no caller: median end-point displacement (m) | {nc['n']} / 118 | "
-                         f"{_fmt(nc['median_displacement_m'])} (expert {nc['expert_median_displacement_m']:.2f}) | 0.27 (expert 0.24) |")
-            lines.append(f"| no caller: within 0.05 m (%) | {nc['n']} / 118 | {_fmt(nc['within_0.05m_pct'])} | 1.69 |")
+                         f"{_fmt(nc['median_displacement_m'])} | 0.27 (expert 0.24) | "
+                         f"{enc['median_displacement_m']['mean']:.2f} |")
+            lines.append(f"| no caller: within 0.05 m (%) | {nc['n']} / 118 | {_fmt(nc['within_0.05m_pct'])} | 1.69 | "
+                         f"{enc['within_0.05m_pct']['mean']:.2f} |")
     return "\n".join(lines) + "\n"
 
 
