@@ -49,8 +49,10 @@ def _paper(v: tuple) -> str:
     return f"{v[0]:.2f}" + (f" ± {v[1]:.2f}" if v[1] is not None else "")
 
 
-def report(results: dict[str, Any], val: Path, seeds: list[int]) -> str:
-    lines = [f"Validation split `{val}` ({results['windows']} windows), sampling seeds {seeds}, mean ± sample std over "
+def report(results: dict[str, Any], val: Path, seeds: list[int], command: str) -> str:
+    lines = ["# Results: offline evaluation of the policy", "",
+             f"Regenerate with `{command}` (docs/policy.md has the whole recipe).", "",
+             f"Validation split `{val}` ({results['windows']} windows), sampling seeds {seeds}, mean ± sample std over "
              "seeds, onnxruntime path, no ODAS steering.", ""]
     lines += ["### Table III: prediction target", "",
               "The expert column scores the supervision itself on the same windows: the ceiling an imitating",
@@ -112,7 +114,10 @@ def run(args: argparse.Namespace) -> int:
         results["models"][str(folder)] = {"prediction": pol.cfg.prediction, "step": pol.meta.get("step"),
                                           "table3": table3(samples, windows), "table2": table2(samples, windows)}
     atomic.write_json(args.out / "results.json", results)
-    atomic.write_text(args.out / "results.md", report(results, args.val, args.seeds))
+    command = "acousticdiffusion evaluate-policy " + " ".join(
+        [f"--model {m}" for m in args.model] + [f"--val {args.val}", "--seeds " + " ".join(map(str, args.seeds)),
+                                                f"--out {args.out}"])
+    atomic.write_text(args.out / "results.md", report(results, args.val, args.seeds, command))
     print(json.dumps({name: {k: m["table3"][k] for k in ("bearing_error_deg", "within_30deg_pct")}
                       for name, m in results["models"].items()}))
     return 0
