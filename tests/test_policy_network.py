@@ -113,3 +113,9 @@ def test_config_validation_names_the_field() -> None:
     with pytest.raises(ConfigError, match="`horizon` = 81"):
         PolicyConfig(horizon=81)
     assert PolicyConfig.from_dict(PolicyConfig().to_dict()) == PolicyConfig()
+    from acousticdiffusion.policy.train import TrainConfig
+
+    with pytest.raises(ConfigError, match="`batch_size` = 0"):
+        TrainConfig(batch_size=0)
+    with pytest.raises(ConfigError, match="`device` = 'tpu'"):
+        TrainConfig(device="tpu")

@@ -6,7 +6,6 @@ import json
 import logging
 from pathlib import Path
 
-import numpy as np
 
 from acousticdiffusion.onnx_session import cpu_session
 from acousticdiffusion.policy.config import PolicyConfig

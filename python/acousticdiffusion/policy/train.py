@@ -26,7 +26,7 @@ from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, check_split
 from acousticdiffusion.policy.ema import Ema
 from acousticdiffusion.policy.network import SOURCE_SCALE_M, PolicyNet
-from acousticdiffusion.tomlconfig import load
+from acousticdiffusion.tomlconfig import ConfigError, load
 
 log = logging.getLogger(__name__)
 
@@ -53,11 +53,11 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "ckpt_every", "val_every", "val_windows", "keep_checkpoints", "threads"):
             if getattr(self, name) <= 0:
-                raise ValueError(f"train config: `{name}` = {getattr(self, name)} must be > 0")
+                raise ConfigError(f"train config: `{name}` = {getattr(self, name)} must be > 0")
         if not self.lr > 0:
-            raise ValueError(f"train config: `lr` = {self.lr} must be > 0")
+            raise ConfigError(f"train config: `lr` = {self.lr} must be > 0")
         if not (self.device == "cpu" or self.device.startswith("cuda")):
-            raise ValueError(f"train config: `device` = {self.device!r} must be 'cpu' or 'cuda[:N]'")
+            raise ConfigError(f"train config: `device` = {self.device!r} must be 'cpu' or 'cuda[:N]'")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> TrainConfig:
