@@ -170,7 +170,7 @@ impl FieldConfig {
     /// Concentration for a detection of the given strength (SSL energy E or SST activity, 0..1):
     /// 0 at or below `strength_floor`, then linear from `kappa_min` to `kappa_max` at strength 1.
     pub fn kappa_for_strength(&self, strength: f64) -> f64 {
-        if !(strength > self.strength_floor) {
+        if strength.is_nan() || strength <= self.strength_floor {
             return 0.0;
         }
         let s = ((strength - self.strength_floor) / (1.0 - self.strength_floor)).min(1.0);

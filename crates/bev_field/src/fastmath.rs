@@ -31,6 +31,7 @@ pub fn exp_nonpos(x: f32) -> f32 {
 
 /// e^x given n = round(x / ln2), with x in [-87, 88].
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // the published Cephes coefficients, kept verbatim
 fn exp_reduced(x: f32, n: f32) -> f32 {
     let r = x - n * LN2_HI - n * LN2_LO;
     // Taylor/minimax coefficients of e^r on [-ln2/2, ln2/2] (Cephes expf).

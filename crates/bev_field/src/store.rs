@@ -109,9 +109,8 @@ impl Store {
         }
         let m = self.m as i64;
         let cells = self.m * self.m;
-        for c in 0..Channel::COUNT {
+        for (c, &f) in fill.iter().enumerate() {
             let grid = &mut self.data[c * cells..(c + 1) * cells];
-            let f = fill[c];
             if di.abs() >= m || dj.abs() >= m {
                 grid.fill(f);
                 continue;

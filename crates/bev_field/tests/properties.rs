@@ -169,6 +169,7 @@ fn kappa_mapping_is_monotone_and_floored() {
     let cfg = FieldConfig::default();
     assert_eq!(cfg.kappa_for_strength(cfg.strength_floor), 0.0);
     assert_eq!(cfg.kappa_for_strength(0.0), 0.0);
+    assert_eq!(cfg.kappa_for_strength(f64::NAN), 0.0);
     assert!((cfg.kappa_for_strength(1.0) - cfg.kappa_max).abs() < 1e-12);
     let mut last = 0.0;
     for k in 1..=100 {
