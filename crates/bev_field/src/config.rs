@@ -140,7 +140,11 @@ impl FieldConfig {
             return bad("strength_floor", self.strength_floor, "must be in [0, 1)");
         }
         if self.half_life_s.is_nan() || self.half_life_s <= 0.0 {
-            return bad("half_life_s", self.half_life_s, "must be > 0 (inf disables decay)");
+            return bad(
+                "half_life_s",
+                self.half_life_s,
+                "must be > 0 (inf disables decay)",
+            );
         }
         if self.clamp_min >= 0.0 {
             return bad("clamp_min", self.clamp_min, "must be < 0");
@@ -149,7 +153,11 @@ impl FieldConfig {
             return bad("clamp_max", self.clamp_max, "must be > clamp_min");
         }
         if self.prior < self.clamp_min || self.prior > self.clamp_max {
-            return bad("prior", self.prior, "must lie within [clamp_min, clamp_max]");
+            return bad(
+                "prior",
+                self.prior,
+                "must lie within [clamp_min, clamp_max]",
+            );
         }
         if self.min_range < 0.0 {
             return bad("min_range", self.min_range, "must be >= 0");

@@ -21,7 +21,11 @@ pub struct Bearing {
 
 impl Bearing {
     pub fn new(theta: f64, kappa: f64, channel: Channel) -> Bearing {
-        Bearing { theta, kappa, channel }
+        Bearing {
+            theta,
+            kappa,
+            channel,
+        }
     }
 }
 
@@ -142,7 +146,11 @@ impl BevField {
     }
 
     fn fill(&self) -> [f32; 3] {
-        [self.unobserved[0] as f32, self.unobserved[1] as f32, self.unobserved[2] as f32]
+        [
+            self.unobserved[0] as f32,
+            self.unobserved[1] as f32,
+            self.unobserved[2] as f32,
+        ]
     }
 
     /// Validate a batch of bearings; the error names the index and the bad value.
@@ -198,7 +206,11 @@ impl BevField {
         render(&self.store, n, self.pose(), fill, &mut self.view);
         let cells = n * n;
         for c in 0..Channel::COUNT {
-            self.readouts[c] = readout(&self.view[c * cells..(c + 1) * cells], n, self.cfg.resolution);
+            self.readouts[c] = readout(
+                &self.view[c * cells..(c + 1) * cells],
+                n,
+                self.cfg.resolution,
+            );
         }
         self.dirty = false;
     }
@@ -246,6 +258,11 @@ impl BevField {
     /// The odometry-aligned store of one channel: (values `[j][i]`, cells per side, world x and y of
     /// cell (0, 0)'s centre). Exposed for tests and diagnostics.
     pub fn store_grid(&self, channel: Channel) -> (&[f32], usize, f64, f64) {
-        (self.store.channel(channel.index()), self.store.m, self.store.col_x(0), self.store.row_y(0))
+        (
+            self.store.channel(channel.index()),
+            self.store.m,
+            self.store.col_x(0),
+            self.store.row_y(0),
+        )
     }
 }

@@ -37,7 +37,8 @@ pub(crate) fn render(
     let mut views: [&mut [f32]; 3] = [view0, view1, view2];
     debug_assert_eq!(grids[0].len(), mcells);
     let mi = m as i64;
-    let inside = |fx: f64, fy: f64| fx >= 0.0 && fy >= 0.0 && fx < (m - 1) as f64 && fy < (m - 1) as f64;
+    let inside =
+        |fx: f64, fy: f64| fx >= 0.0 && fy >= 0.0 && fx < (m - 1) as f64 && fy < (m - 1) as f64;
     for iy in 0..n {
         let yr = cell_center(iy, n, 1.0);
         let x_first = cell_center(0, n, 1.0);
@@ -45,8 +46,8 @@ pub(crate) fn render(
         // Row start (f64) and per-cell step (rotation column); the row is a straight segment.
         let fx0 = base_x + c * x_first - s * yr;
         let fy0 = base_y + s * x_first + c * yr;
-        let row_inside = inside(fx0, fy0)
-            && inside(base_x + c * x_last - s * yr, base_y + s * x_last + c * yr);
+        let row_inside =
+            inside(fx0, fy0) && inside(base_x + c * x_last - s * yr, base_y + s * x_last + c * yr);
         let row = iy * n;
         if row_inside {
             // Fast path: every tap of this row lies inside the store (a segment between two
@@ -108,7 +109,9 @@ fn row_gather(
 ) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && grids.iter().all(|g| g.len() < i32::MAX as usize) {
+        if std::arch::is_x86_feature_detected!("avx2")
+            && grids.iter().all(|g| g.len() < i32::MAX as usize)
+        {
             // SAFETY: AVX2 is available; the caller checked that the whole row samples inside the
             // store, so every gathered index (< (m - 1) * m + m - 1) is in bounds of each grid.
             return unsafe { avx2::row(grids, m, fx0, fy0, c, s, views, row, n) };
@@ -144,7 +147,12 @@ mod avx2 {
         let mut ix = 0;
         while ix < full {
             let lo = _mm256_set_pd((ix + 3) as f64, (ix + 2) as f64, (ix + 1) as f64, ix as f64);
-            let hi = _mm256_set_pd((ix + 7) as f64, (ix + 6) as f64, (ix + 5) as f64, (ix + 4) as f64);
+            let hi = _mm256_set_pd(
+                (ix + 7) as f64,
+                (ix + 6) as f64,
+                (ix + 5) as f64,
+                (ix + 4) as f64,
+            );
             // fx = fx0 + c * ix (mul then add, as in the scalar path)
             let fx_lo = _mm256_add_pd(vx0, _mm256_mul_pd(vc, lo));
             let fx_hi = _mm256_add_pd(vx0, _mm256_mul_pd(vc, hi));

@@ -145,7 +145,8 @@ impl Store {
             (self.min_range * self.min_range) as f32,
             (self.max_range * self.max_range) as f32,
         );
-        let fill_row = |j: usize, ux: &mut [f32], uy: &mut [f32]| unit_row(&dxs, dys[j], r2min, r2max, ux, uy);
+        let fill_row =
+            |j: usize, ux: &mut [f32], uy: &mut [f32]| unit_row(&dxs, dys[j], r2min, r2max, ux, uy);
         if self.parallel {
             self.ux
                 .par_chunks_mut(m)
@@ -174,7 +175,8 @@ impl Store {
             }
             let (a, b, k) = (e.a as f32, e.b as f32, e.k as f32);
             let grid = &mut self.data[c * cells..(c + 1) * cells];
-            let apply = |g: &mut [f32], ux: &[f32], uy: &[f32]| apply_linear(g, ux, uy, a, b, k, lo, hi);
+            let apply =
+                |g: &mut [f32], ux: &[f32], uy: &[f32]| apply_linear(g, ux, uy, a, b, k, lo, hi);
             if self.parallel {
                 grid.par_chunks_mut(m)
                     .zip(self.ux.par_chunks(m).zip(self.uy.par_chunks(m)))

@@ -18,10 +18,18 @@ pub fn warp_grid(
     dst: &mut [f32],
 ) -> Result<()> {
     if src.len() != n * n {
-        return Err(FieldError::Shape { what: "warp source", expected: n * n, got: src.len() });
+        return Err(FieldError::Shape {
+            what: "warp source",
+            expected: n * n,
+            got: src.len(),
+        });
     }
     if dst.len() != n * n {
-        return Err(FieldError::Shape { what: "warp destination", expected: n * n, got: dst.len() });
+        return Err(FieldError::Shape {
+            what: "warp destination",
+            expected: n * n,
+            got: dst.len(),
+        });
     }
     let (dx, dy, dyaw) = delta;
     check_finite("dx", dx)?;
@@ -56,7 +64,11 @@ pub fn warp_grid(
                 }
             };
             let v00 = tap(i0, j0);
-            let top = if tx == 0.0 { v00 } else { v00 + tx * (tap(i0 + 1, j0) - v00) };
+            let top = if tx == 0.0 {
+                v00
+            } else {
+                v00 + tx * (tap(i0 + 1, j0) - v00)
+            };
             let v01 = if ty == 0.0 { 0.0 } else { tap(i0, j0 + 1) };
             let bot = if ty == 0.0 {
                 0.0
@@ -65,7 +77,11 @@ pub fn warp_grid(
             } else {
                 v01 + tx * (tap(i0 + 1, j0 + 1) - v01)
             };
-            dst[iy * n + ix] = if ty == 0.0 { top } else { top + ty * (bot - top) };
+            dst[iy * n + ix] = if ty == 0.0 {
+                top
+            } else {
+                top + ty * (bot - top)
+            };
         }
     }
     Ok(())

@@ -32,9 +32,17 @@ pub fn direct_at(cfg: &FieldConfig, obs: &[Obs], x: f64, y: f64) -> f64 {
 }
 
 /// World position of robot-centric view cell (ix, iy) seen from `pose`.
-pub fn view_cell_world(cfg: &FieldConfig, pose: (f64, f64, f64), ix: usize, iy: usize) -> (f64, f64) {
+pub fn view_cell_world(
+    cfg: &FieldConfig,
+    pose: (f64, f64, f64),
+    ix: usize,
+    iy: usize,
+) -> (f64, f64) {
     let n = cfg.size;
-    let (xr, yr) = (cell_center(ix, n, cfg.resolution), cell_center(iy, n, cfg.resolution));
+    let (xr, yr) = (
+        cell_center(ix, n, cfg.resolution),
+        cell_center(iy, n, cfg.resolution),
+    );
     let (s, c) = pose.2.sin_cos();
     (pose.0 + c * xr - s * yr, pose.1 + s * xr + c * yr)
 }

@@ -17,7 +17,9 @@ fn drive_curve(cfg: &FieldConfig, kappa: f64) -> (BevField, Vec<Obs>) {
     for _ in 0..600 {
         let pose = field.pose();
         let theta = bearing_from(pose, SOURCE.0, SOURCE.1);
-        field.observe(&[Bearing::new(theta, kappa, Channel::Attract)]).unwrap();
+        field
+            .observe(&[Bearing::new(theta, kappa, Channel::Attract)])
+            .unwrap();
         obs.push(Obs { pose, theta, kappa });
         field.predict(v, 0.0, w * 0.1, 0.1).unwrap();
     }
@@ -25,7 +27,10 @@ fn drive_curve(cfg: &FieldConfig, kappa: f64) -> (BevField, Vec<Obs>) {
 }
 
 fn no_decay() -> FieldConfig {
-    FieldConfig { half_life_s: f64::INFINITY, ..FieldConfig::default() }
+    FieldConfig {
+        half_life_s: f64::INFINITY,
+        ..FieldConfig::default()
+    }
 }
 
 #[test]
@@ -37,7 +42,10 @@ fn stored_evidence_equals_direct_evaluation_after_a_long_drive() {
     let mut checked = 0;
     for j in 0..m {
         for i in 0..m {
-            let (x, y) = (x0 + i as f64 * cfg.resolution, y0 + j as f64 * cfg.resolution);
+            let (x, y) = (
+                x0 + i as f64 * cfg.resolution,
+                y0 + j as f64 * cfg.resolution,
+            );
             if (x - SOURCE.0).hypot(y - SOURCE.1) > 1.0 {
                 continue;
             }
@@ -49,7 +57,10 @@ fn stored_evidence_equals_direct_evaluation_after_a_long_drive() {
         }
     }
     assert!(checked > 150, "checked {checked} cells");
-    assert!(worst < 1e-3, "stored grid deviates from direct evaluation by {worst:e} (relative)");
+    assert!(
+        worst < 1e-3,
+        "stored grid deviates from direct evaluation by {worst:e} (relative)"
+    );
 }
 
 /// The robot-centric view is rendered from exact evidence once per tick and never fed back. At the
@@ -74,7 +85,10 @@ fn rendered_view_does_not_blur_with_repetition() {
     for (k, o) in obs.iter().enumerate() {
         for iy in 0..n {
             for ix in 0..n {
-                let (x, y) = (cell_center(ix, n, cfg.resolution), cell_center(iy, n, cfg.resolution));
+                let (x, y) = (
+                    cell_center(ix, n, cfg.resolution),
+                    cell_center(iy, n, cfg.resolution),
+                );
                 let r = x.hypot(y);
                 let e = if r >= cfg.min_range && r <= cfg.max_range {
                     w * o.kappa * ((y.atan2(x) - o.theta).cos() - 1.0)
@@ -88,7 +102,15 @@ fn rendered_view_does_not_blur_with_repetition() {
         let (dx, dy) = to_robot(o.pose, next.0, next.1);
         let dyaw = next.2 - o.pose.2;
         let fill = -((k + 1) as f64) * w * o.kappa;
-        warp_grid(&plain, n, cfg.resolution, (dx, dy, dyaw), fill as f32, &mut tmp).unwrap();
+        warp_grid(
+            &plain,
+            n,
+            cfg.resolution,
+            (dx, dy, dyaw),
+            fill as f32,
+            &mut tmp,
+        )
+        .unwrap();
         std::mem::swap(&mut plain, &mut tmp);
     }
 
@@ -121,11 +143,20 @@ fn rendered_view_does_not_blur_with_repetition() {
     println!("posterior: ours {err_ours:.2e} plain {err_plain:.2e}; log-odds near source: ours {lerr_ours:.3} plain {lerr_plain:.3}");
     assert!(near > 150);
     assert!(err_ours < 1e-3, "posterior deviates by {err_ours}");
-    assert!(err_plain > 10.0 * err_ours, "plain {err_plain} vs ours {err_ours}");
-    assert!(lerr_plain > 10.0 * lerr_ours, "plain {lerr_plain} vs ours {lerr_ours}");
+    assert!(
+        err_plain > 10.0 * err_ours,
+        "plain {err_plain} vs ours {err_ours}"
+    );
+    assert!(
+        lerr_plain > 10.0 * lerr_ours,
+        "plain {lerr_plain} vs ours {lerr_ours}"
+    );
     // the belief is sharp enough that the test means something
     let r = field.readouts()[1];
-    assert!(r.covariance[0][0].sqrt() < 1.0 && r.covariance[1][1].sqrt() < 1.0, "{r:?}");
+    assert!(
+        r.covariance[0][0].sqrt() < 1.0 && r.covariance[1][1].sqrt() < 1.0,
+        "{r:?}"
+    );
 }
 
 fn world_centroid(field: &mut BevField) -> (f64, f64) {
@@ -145,7 +176,9 @@ fn turning_does_not_pull_the_centroid_to_the_border() {
     for _ in 0..40 {
         let pose = field.pose();
         let theta = bearing_from(pose, source.0, source.1) + noise.sample(&mut rng);
-        field.observe(&[Bearing::new(theta, 100.0, Channel::Attract)]).unwrap();
+        field
+            .observe(&[Bearing::new(theta, 100.0, Channel::Attract)])
+            .unwrap();
         field.predict(0.0, 0.05, 0.0, 0.1).unwrap();
     }
     let before = world_centroid(&mut field);
@@ -155,11 +188,17 @@ fn turning_does_not_pull_the_centroid_to_the_border() {
     }
     let after = world_centroid(&mut field);
     let moved = (after.0 - before.0).hypot(after.1 - before.1);
-    assert!(moved < 0.3, "centroid moved {moved:.3} m: {before:?} -> {after:?}");
+    assert!(
+        moved < 0.3,
+        "centroid moved {moved:.3} m: {before:?} -> {after:?}"
+    );
 }
 
 fn triangulate(baseline: f64, seed: u64, w: f64) -> (f64, f64) {
-    let cfg = FieldConfig { effective_sample_factor: w, ..FieldConfig::default() };
+    let cfg = FieldConfig {
+        effective_sample_factor: w,
+        ..FieldConfig::default()
+    };
     let mut field = BevField::new(cfg).unwrap();
     let source = (4.0, 0.0);
     let mut rng = StdRng::seed_from_u64(seed);
@@ -170,8 +209,12 @@ fn triangulate(baseline: f64, seed: u64, w: f64) -> (f64, f64) {
     for _ in 0..n {
         let pose = field.pose();
         let theta = bearing_from(pose, source.0, source.1) + noise.sample(&mut rng);
-        field.observe(&[Bearing::new(theta, kappa, Channel::Attract)]).unwrap();
-        field.predict(0.0, baseline / (n - 1) as f64, 0.0, 0.1).unwrap();
+        field
+            .observe(&[Bearing::new(theta, kappa, Channel::Attract)])
+            .unwrap();
+        field
+            .predict(0.0, baseline / (n - 1) as f64, 0.0, 0.1)
+            .unwrap();
     }
     let (cx, cy) = world_centroid(&mut field);
     let r = field.readouts()[Channel::Attract.index()];
@@ -189,11 +232,25 @@ fn triangulate(baseline: f64, seed: u64, w: f64) -> (f64, f64) {
 fn parallax_triangulates_and_one_pose_does_not() {
     for seed in 0..5 {
         let (err, spread) = triangulate(2.0, seed, 1.0);
-        assert!(err < 0.5, "seed {seed}: centroid error {err:.3} m (spread {spread:.3})");
-        let (_, spread_one) = triangulate(0.0, seed, FieldConfig::default().effective_sample_factor);
-        assert!(spread_one > 1.5, "seed {seed}: one-pose range spread {spread_one:.3} m");
-        let (err_t, spread_t) = triangulate(2.0, seed, FieldConfig::default().effective_sample_factor);
-        assert!(spread_t > 1.2 * spread, "tempering must widen the belief: {spread_t} vs {spread}");
-        assert!(err_t < 0.75, "seed {seed}: tempered centroid error {err_t:.3} m");
+        assert!(
+            err < 0.5,
+            "seed {seed}: centroid error {err:.3} m (spread {spread:.3})"
+        );
+        let (_, spread_one) =
+            triangulate(0.0, seed, FieldConfig::default().effective_sample_factor);
+        assert!(
+            spread_one > 1.5,
+            "seed {seed}: one-pose range spread {spread_one:.3} m"
+        );
+        let (err_t, spread_t) =
+            triangulate(2.0, seed, FieldConfig::default().effective_sample_factor);
+        assert!(
+            spread_t > 1.2 * spread,
+            "tempering must widen the belief: {spread_t} vs {spread}"
+        );
+        assert!(
+            err_t < 0.75,
+            "seed {seed}: tempered centroid error {err_t:.3} m"
+        );
     }
 }

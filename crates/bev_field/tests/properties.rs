@@ -100,16 +100,23 @@ proptest! {
 
 #[test]
 fn decay_halves_evidence_after_one_half_life() {
-    let cfg = FieldConfig { half_life_s: 2.0, ..FieldConfig::default() };
+    let cfg = FieldConfig {
+        half_life_s: 2.0,
+        ..FieldConfig::default()
+    };
     let mut f = BevField::new(cfg.clone()).unwrap();
-    f.observe(&[Bearing::new(0.5, 40.0, Channel::Neutral)]).unwrap();
+    f.observe(&[Bearing::new(0.5, 40.0, Channel::Neutral)])
+        .unwrap();
     let before = f.view().to_vec();
     for _ in 0..20 {
         f.predict(0.0, 0.0, 0.0, 0.1).unwrap();
     }
     let after = f.view().to_vec();
     for (a, b) in after.iter().zip(&before) {
-        assert!((a - 0.5 * b).abs() <= 1e-4 * b.abs().max(1.0), "{a} vs half of {b}");
+        assert!(
+            (a - 0.5 * b).abs() <= 1e-4 * b.abs().max(1.0),
+            "{a} vs half of {b}"
+        );
     }
     assert!((f.unobserved_level()[2] - 0.5 * -(0.5 * 40.0)).abs() < 1e-9);
 }
@@ -119,7 +126,12 @@ fn one_bearing_gives_a_ridge_uniform_in_range() {
     let cfg = FieldConfig::default();
     let n = cfg.size;
     let mut f = BevField::new(cfg.clone()).unwrap();
-    f.observe(&[Bearing::new(std::f64::consts::FRAC_PI_4, 80.0, Channel::Attract)]).unwrap();
+    f.observe(&[Bearing::new(
+        std::f64::consts::FRAC_PI_4,
+        80.0,
+        Channel::Attract,
+    )])
+    .unwrap();
     let view = f.view()[n * n..2 * n * n].to_vec();
     // cells on the diagonal ix = iy (bearing exactly 45 deg) inside the sensing annulus
     let on_ray: Vec<f32> = (n / 2..n)
@@ -140,28 +152,81 @@ fn one_bearing_gives_a_ridge_uniform_in_range() {
 #[test]
 fn config_errors_name_the_field_and_value() {
     let cases: Vec<(FieldConfig, &str)> = vec![
-        (FieldConfig { size: 2, ..Default::default() }, "`size` = 2"),
-        (FieldConfig { resolution: -1.0, ..Default::default() }, "`resolution` = -1"),
-        (FieldConfig { half_life_s: 0.0, ..Default::default() }, "`half_life_s` = 0"),
-        (FieldConfig { clamp_min: 1.0, ..Default::default() }, "`clamp_min` = 1"),
-        (FieldConfig { max_range: 0.1, ..Default::default() }, "`max_range` = 0.1"),
-        (FieldConfig { effective_sample_factor: 2.0, ..Default::default() }, "`effective_sample_factor` = 2"),
-        (FieldConfig { kappa_max: f64::NAN, ..Default::default() }, "`kappa_max` = NaN"),
+        (
+            FieldConfig {
+                size: 2,
+                ..Default::default()
+            },
+            "`size` = 2",
+        ),
+        (
+            FieldConfig {
+                resolution: -1.0,
+                ..Default::default()
+            },
+            "`resolution` = -1",
+        ),
+        (
+            FieldConfig {
+                half_life_s: 0.0,
+                ..Default::default()
+            },
+            "`half_life_s` = 0",
+        ),
+        (
+            FieldConfig {
+                clamp_min: 1.0,
+                ..Default::default()
+            },
+            "`clamp_min` = 1",
+        ),
+        (
+            FieldConfig {
+                max_range: 0.1,
+                ..Default::default()
+            },
+            "`max_range` = 0.1",
+        ),
+        (
+            FieldConfig {
+                effective_sample_factor: 2.0,
+                ..Default::default()
+            },
+            "`effective_sample_factor` = 2",
+        ),
+        (
+            FieldConfig {
+                kappa_max: f64::NAN,
+                ..Default::default()
+            },
+            "`kappa_max` = NaN",
+        ),
     ];
     for (cfg, want) in cases {
         let err = BevField::new(cfg).err().expect("must fail");
-        assert!(err.to_string().contains(want), "{err} should contain {want}");
+        assert!(
+            err.to_string().contains(want),
+            "{err} should contain {want}"
+        );
     }
 }
 
 #[test]
 fn non_finite_input_is_rejected() {
     let mut f = BevField::new(FieldConfig::default()).unwrap();
-    let e = f.observe(&[Bearing::new(0.0, 1.0, Channel::Agnostic), Bearing::new(f64::NAN, 1.0, Channel::Agnostic)]);
-    assert!(matches!(e, Err(FieldError::NonFinite { ref field, .. }) if field == "theta[1]"), "{e:?}");
+    let e = f.observe(&[
+        Bearing::new(0.0, 1.0, Channel::Agnostic),
+        Bearing::new(f64::NAN, 1.0, Channel::Agnostic),
+    ]);
+    assert!(
+        matches!(e, Err(FieldError::NonFinite { ref field, .. }) if field == "theta[1]"),
+        "{e:?}"
+    );
     assert!(f.predict(f64::INFINITY, 0.0, 0.0, 0.1).is_err());
     assert!(f.predict(0.0, 0.0, 0.0, -1.0).is_err());
-    assert!(f.observe(&[Bearing::new(0.0, -1.0, Channel::Agnostic)]).is_err());
+    assert!(f
+        .observe(&[Bearing::new(0.0, -1.0, Channel::Agnostic)])
+        .is_err());
 }
 
 #[test]
@@ -184,7 +249,9 @@ fn ray_maps_peak_on_the_bearing() {
     let cfg = FieldConfig::default();
     let n = cfg.size;
     let f = BevField::new(cfg).unwrap();
-    let maps = f.ray_maps(&[Bearing::new(0.0, 50.0, Channel::Neutral)]).unwrap();
+    let maps = f
+        .ray_maps(&[Bearing::new(0.0, 50.0, Channel::Neutral)])
+        .unwrap();
     let neutral = &maps[2 * n * n..];
     assert!(maps[..2 * n * n].iter().all(|&v| v == 0.0));
     // cell just right of the robot on +x (y = +res/2: nearly on the ray)
@@ -193,6 +260,12 @@ fn ray_maps_peak_on_the_bearing() {
     assert!(on > 0.9 && off < 1e-6, "on {on} off {off}");
     assert!(neutral.iter().all(|&v| (0.0..=1.0).contains(&v)));
     // many bearings at random angles, high kappa: still never above 1
-    let many: Vec<Bearing> = (0..50).map(|k| Bearing::new(k as f64 * 0.1237, 500.0, Channel::Attract)).collect();
-    assert!(f.ray_maps(&many).unwrap().iter().all(|&v| (0.0..=1.0).contains(&v)));
+    let many: Vec<Bearing> = (0..50)
+        .map(|k| Bearing::new(k as f64 * 0.1237, 500.0, Channel::Attract))
+        .collect();
+    assert!(f
+        .ray_maps(&many)
+        .unwrap()
+        .iter()
+        .all(|&v| (0.0..=1.0).contains(&v)));
 }

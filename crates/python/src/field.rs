@@ -49,7 +49,12 @@ pub fn field_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 }
 
 /// Softmax readout of one channel.
-#[pyclass(name = "Readout", module = "acousticdiffusion._core", frozen, skip_from_py_object)]
+#[pyclass(
+    name = "Readout",
+    module = "acousticdiffusion._core",
+    frozen,
+    skip_from_py_object
+)]
 #[derive(Clone)]
 pub struct PyReadout(Readout);
 
@@ -107,9 +112,16 @@ fn as_array1<'py, T: numpy::Element>(
     let arr = np
         .call_method1("asarray", (obj, dtype))
         .and_then(|a| np.call_method1("atleast_1d", (a,)))
-        .map_err(|e| FieldError::new_err(format!("`{name}` must be a 1-D array of numbers: {e}")))?;
+        .map_err(|e| {
+            FieldError::new_err(format!("`{name}` must be a 1-D array of numbers: {e}"))
+        })?;
     arr.extract::<PyReadonlyArray1<'py, T>>().map_err(|_| {
-        FieldError::new_err(format!("`{name}` must be 1-D, got shape {}", arr.getattr("shape").map(|s| s.to_string()).unwrap_or_default()))
+        FieldError::new_err(format!(
+            "`{name}` must be 1-D, got shape {}",
+            arr.getattr("shape")
+                .map(|s| s.to_string())
+                .unwrap_or_default()
+        ))
     })
 }
 
@@ -136,9 +148,15 @@ fn bearings(
         .enumerate()
         .map(|(i, ((&theta, &kappa), &ch))| {
             let channel = Channel::from_index(ch).map_err(|_| {
-                FieldError::new_err(format!("invalid input: `channel[{i}]` = {ch}: must be 0, 1 or 2"))
+                FieldError::new_err(format!(
+                    "invalid input: `channel[{i}]` = {ch}: must be 0, 1 or 2"
+                ))
             })?;
-            Ok(Bearing { theta, kappa, channel })
+            Ok(Bearing {
+                theta,
+                kappa,
+                channel,
+            })
         })
         .collect()
 }
@@ -186,7 +204,9 @@ impl PyBevField {
             effective_sample_factor,
             parallel_min_cells,
         );
-        Ok(PyBevField { inner: BevField::new(cfg).map_err(field_err)? })
+        Ok(PyBevField {
+            inner: BevField::new(cfg).map_err(field_err)?,
+        })
     }
 
     /// The configuration in effect, as a dict.
@@ -230,7 +250,8 @@ impl PyBevField {
     /// Predict step: odometry increment (dx, dy, dyaw) in the previous robot frame, over dt s.
     fn predict(&mut self, py: Python<'_>, dx: f64, dy: f64, dyaw: f64, dt: f64) -> PyResult<()> {
         let inner = &mut self.inner;
-        py.detach(|| inner.predict(dx, dy, dyaw, dt)).map_err(field_err)
+        py.detach(|| inner.predict(dx, dy, dyaw, dt))
+            .map_err(field_err)
     }
 
     /// Update step: bearings (rad, robot frame), concentrations and channels (0, 1, 2).
@@ -280,7 +301,10 @@ impl PyBevField {
     /// Readouts of the three channels (agnostic, attract, neutral).
     fn readouts(&mut self, py: Python<'_>) -> Vec<PyReadout> {
         let inner = &mut self.inner;
-        py.detach(|| inner.readouts()).into_iter().map(PyReadout).collect()
+        py.detach(|| inner.readouts())
+            .into_iter()
+            .map(PyReadout)
+            .collect()
     }
 
     /// Readouts as a (3, 10) array: cx, cy, var_x, cov_xy, var_y, confidence, entropy, peak,
@@ -295,12 +319,18 @@ impl PyBevField {
     }
 
     /// Softmax posterior of one channel, shape (N, N).
-    fn posterior<'py>(&mut self, py: Python<'py>, channel: i64) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    fn posterior<'py>(
+        &mut self,
+        py: Python<'py>,
+        channel: i64,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let ch = Channel::from_index(channel).map_err(field_err)?;
         let n = self.inner.config().size;
         let inner = &mut self.inner;
         let p = py.detach(|| inner.posterior(ch));
-        Ok(numpy::ndarray::Array2::from_shape_vec((n, n), p).expect("N x N").into_pyarray(py))
+        Ok(numpy::ndarray::Array2::from_shape_vec((n, n), p)
+            .expect("N x N")
+            .into_pyarray(py))
     }
 
     /// Instantaneous ray maps of a batch of bearings, shape (3, N, N), values in [0, 1].
@@ -315,15 +345,24 @@ impl PyBevField {
         let n = self.inner.config().size;
         let inner = &self.inner;
         let maps = py.detach(|| inner.ray_maps(&obs)).map_err(field_err)?;
-        Ok(numpy::ndarray::Array3::from_shape_vec((3, n, n), maps).expect("3 x N x N").into_pyarray(py))
+        Ok(numpy::ndarray::Array3::from_shape_vec((3, n, n), maps)
+            .expect("3 x N x N")
+            .into_pyarray(py))
     }
 
     /// The odometry-aligned store of one channel (a copy): (grid [j, i], x0, y0), where (x0, y0)
     /// is the odom-frame centre of cell (0, 0). For diagnostics and tests.
-    fn store_grid<'py>(&self, py: Python<'py>, channel: i64) -> PyResult<(Bound<'py, PyArray2<f32>>, f64, f64)> {
+    fn store_grid<'py>(
+        &self,
+        py: Python<'py>,
+        channel: i64,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, f64, f64)> {
         let ch = Channel::from_index(channel).map_err(field_err)?;
         let (g, m, x0, y0) = self.inner.store_grid(ch);
-        let arr = ArrayView2::from_shape((m, m), g).expect("M x M").to_owned().into_pyarray(py);
+        let arr = ArrayView2::from_shape((m, m), g)
+            .expect("M x M")
+            .to_owned()
+            .into_pyarray(py);
         Ok((arr, x0, y0))
     }
 
@@ -354,7 +393,9 @@ pub fn warp_grid<'py>(
     let a = grid.as_array();
     let (h, w) = a.dim();
     if h != w {
-        return Err(FieldError::new_err(format!("grid must be square, got shape ({h}, {w})")));
+        return Err(FieldError::new_err(format!(
+            "grid must be square, got shape ({h}, {w})"
+        )));
     }
     if !(resolution.is_finite() && resolution > 0.0) {
         return Err(FieldError::new_err(format!(
@@ -365,7 +406,9 @@ pub fn warp_grid<'py>(
     let mut dst = vec![0f32; h * h];
     py.detach(|| bev_field::warp_grid(&src, h, resolution, (dx, dy, dyaw), fill, &mut dst))
         .map_err(field_err)?;
-    Ok(numpy::ndarray::Array2::from_shape_vec((h, h), dst).expect("N x N").into_pyarray(py))
+    Ok(numpy::ndarray::Array2::from_shape_vec((h, h), dst)
+        .expect("N x N")
+        .into_pyarray(py))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
