@@ -137,6 +137,24 @@ fn put_bearing(
     }
 }
 
+/// The columns every message array has: `t` (seconds), `timestamp` (hop index) and `count`
+/// (entries per message), from (timestamp, count) pairs.
+fn time_columns<'py>(
+    py: Python<'py>,
+    cfg: &OdasConfig,
+    rows: impl Iterator<Item = (u64, usize)>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (stamps, counts): (Vec<u64>, Vec<usize>) = rows.unzip();
+    let d = PyDict::new(py);
+    let t: Vec<f64> = stamps.iter().map(|&ts| cfg.time_of(ts)).collect();
+    let ts: Vec<i64> = stamps.iter().map(|&ts| ts as i64).collect();
+    let c: Vec<i64> = counts.iter().map(|&c| c as i64).collect();
+    d.set_item("t", t.into_pyarray(py))?;
+    d.set_item("timestamp", ts.into_pyarray(py))?;
+    d.set_item("count", c.into_pyarray(py))?;
+    Ok(d)
+}
+
 /// SSL messages as arrays: timestamp (N,), t (N,), count (N,), pots (N, P, 4) = x, y, z, E
 /// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive (N, P).
 fn ssl_arrays<'py>(
@@ -165,28 +183,7 @@ fn ssl_arrays<'py>(
             }
         }
     }
-    let d = PyDict::new(py);
-    d.set_item(
-        "t",
-        msgs.iter()
-            .map(|m| cfg.time_of(m.timestamp))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "timestamp",
-        msgs.iter()
-            .map(|m| m.timestamp as i64)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "count",
-        msgs.iter()
-            .map(|m| m.pots.len() as i64)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    let d = time_columns(py, cfg, msgs.iter().map(|m| (m.timestamp, m.pots.len())))?;
     d.set_item("pots", arr3(py, (n, p, 4), pots))?;
     if derive {
         d.set_item("azimuth", arr2(py, n, p, az))?;
@@ -241,28 +238,7 @@ fn sst_arrays<'py>(
             };
         }
     }
-    let d = PyDict::new(py);
-    d.set_item(
-        "t",
-        msgs.iter()
-            .map(|m| cfg.time_of(m.timestamp))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "timestamp",
-        msgs.iter()
-            .map(|m| m.timestamp as i64)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "count",
-        msgs.iter()
-            .map(|m| m.slots.len() as i64)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    let d = time_columns(py, cfg, msgs.iter().map(|m| (m.timestamp, m.slots.len())))?;
     d.set_item("id", arr2(py, n, s, ids))?;
     d.set_item("tag_code", arr2(py, n, s, codes))?;
     d.set_item("tag_names", names)?;
