@@ -61,9 +61,7 @@ pub(crate) fn render(
                 let idx = j0 * m + i0;
                 for ch in 0..Channel::COUNT {
                     let g = &grids[ch][idx..idx + m + 2];
-                    let top = g[0] + tx * (g[1] - g[0]);
-                    let bot = g[m] + tx * (g[m + 1] - g[m]);
-                    views[ch][row + ix] = top + ty * (bot - top);
+                    views[ch][row + ix] = bilerp(g[0], g[1], g[m], g[m + 1], tx, ty);
                 }
             }
             continue;
@@ -84,12 +82,25 @@ pub(crate) fn render(
                         fill[ch]
                     }
                 };
-                let top = tap(i0, j0) + tx * (tap(i0 + 1, j0) - tap(i0, j0));
-                let bot = tap(i0, j0 + 1) + tx * (tap(i0 + 1, j0 + 1) - tap(i0, j0 + 1));
-                views[ch][row + ix] = top + ty * (bot - top);
+                views[ch][row + ix] = bilerp(
+                    tap(i0, j0),
+                    tap(i0 + 1, j0),
+                    tap(i0, j0 + 1),
+                    tap(i0 + 1, j0 + 1),
+                    tx,
+                    ty,
+                );
             }
         }
     }
+}
+
+/// Bilinear blend of the four taps around a point (the AVX2 path does the same operations).
+#[inline(always)]
+fn bilerp(v00: f32, v10: f32, v01: f32, v11: f32, tx: f32, ty: f32) -> f32 {
+    let top = v00 + tx * (v10 - v00);
+    let bot = v01 + tx * (v11 - v01);
+    top + ty * (bot - top)
 }
 
 /// Vectorized fast path of one fully-inside row: returns how many leading cells it rendered
