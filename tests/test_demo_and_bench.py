@@ -10,12 +10,12 @@ import sys
 import numpy as np
 
 from acousticdiffusion import cli
-from acousticdiffusion.demo import SidewaysScenario, run_sideways
+from acousticdiffusion.field_demo import SidewaysScenario, run_sideways
 from acousticdiffusion.field import FieldConfig
 
 
 def test_demo_triangulates_the_caller_and_writes_a_report(tmp_path, capsys) -> None:
-    assert cli.main(["demo", "--out", str(tmp_path)]) == 0
+    assert cli.main(["field-demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "final centroid error" in out
     metrics = json.loads((tmp_path / "metrics.json").read_text())

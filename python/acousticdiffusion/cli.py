@@ -15,7 +15,8 @@ from collections.abc import Sequence
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("acousticdiffusion.demo", "run the end-to-end demo and write a report with plots"),
+    "demo": ("acousticdiffusion.demo", "run the end-to-end demo (runtime + emulated ODAS + simulated robot) and write a report"),
+    "field-demo": ("acousticdiffusion.field_demo", "the belief field alone: triangulate a caller from bearings while driving sideways"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
     "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
     "odas-emulate": ("acousticdiffusion.odas.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
@@ -24,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("acousticdiffusion.policy.train_cli", "train the diffusion policy on a synthesized dataset (resumable)"),
     "export": ("acousticdiffusion.policy.export_cli", "export a trained policy to ONNX for the torch-free runtime"),
     "evaluate-policy": ("acousticdiffusion.policy.evaluate_cli", "offline Tables II and III of exported policies on a val split"),
+    "run": ("acousticdiffusion.runtime.run_cli", "the robot runtime: ODAS + odometry in, a path out every replanning cycle"),
+    "replay": ("acousticdiffusion.runtime.replay_cli", "run the runtime loop offline over an ODAS capture or a recorded run"),
 }
 
 

@@ -1,182 +1,245 @@
-"""``acousticdiffusion demo``: the main job, on the embedded defaults.
+"""``acousticdiffusion demo``: the whole loop end to end, on one machine, with the shipped models.
 
-Scenario (the foundation demo; later issues grow it into the full ODAS -> recognizer -> field ->
-policy loop): a robot drives sideways past a static caller while noisy bearings are folded into
-the belief field at 10 Hz. It prints the centroid error per second and writes a report folder
-with a PNG of the belief, the true source and the robot path.
+Two processes talk over loopback exactly as on the robot: ``acousticdiffusion run`` (the runtime:
+ODAS listener, recognizer, belief field, ONNX policy, path publisher) and ``acousticdiffusion
+odas-emulate --simulate SEED`` (a simulated scene whose ODAS output is streamed over TCP like
+``odaslive``, and a simulated robot that follows the published paths and sends odometry). When the
+scene ends the runtime is stopped, its run log is replayed offline (which must reproduce every path
+bit for bit and gives the last belief), and the report is written: ``report.md``, ``demo.png``
+(belief and driven path, bearing error and distance over time), ``metrics.json``.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import json
 import logging
 import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from acousticdiffusion import atomic
-from acousticdiffusion.field import ATTRACT, FieldConfig
 
 log = logging.getLogger(__name__)
 
 
-@dataclasses.dataclass(frozen=True)
-class SidewaysScenario:
-    """A robot at the origin heading +x drives sideways (+y) past a caller ahead of it."""
-
-    caller_distance_m: float = 4.0
-    travel_m: float = 3.0
-    speed_m_s: float = 0.3
-    rate_hz: float = 10.0
-    bearing_noise_deg: float = 3.0
-    seed: int = 0
-
-    def validate(self) -> None:
-        for name in ("caller_distance_m", "travel_m", "speed_m_s", "rate_hz"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"`{name}` = {getattr(self, name)} must be > 0")
-        if not self.bearing_noise_deg > 0:
-            raise ValueError(f"`bearing_noise_deg` = {self.bearing_noise_deg} must be > 0")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="report folder (default: runs/demo)")
+    parser.add_argument("--seed", type=int, default=11, help="scene seed (default %(default)s)")
+    parser.add_argument("--caller", choices=("female", "male", "none"), default="female")
+    parser.add_argument("--competing", action="store_true", help="add a competing calm speaker")
+    parser.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
+    parser.add_argument("--policy", default="models/policy", help="exported policy folder (default: the shipped model)")
 
 
-@dataclasses.dataclass
-class DemoResult:
-    times: np.ndarray
-    """Seconds since start, one per tick."""
-    poses: np.ndarray
-    """(T, 3) robot poses (x, y, yaw) in the odometry frame."""
-    centroids: np.ndarray
-    """(T, 2) attract centroid in the odometry frame."""
-    spreads: np.ndarray
-    """(T,) sqrt of the largest posterior covariance eigenvalue, metres."""
-    errors: np.ndarray
-    """(T,) centroid distance to the caller, metres."""
-    caller: tuple[float, float]
-    view: np.ndarray
-    """Final robot-centric attract log-odds (N, N)."""
-    extent_m: float
+def free_ports(n: int, kind: int = socket.SOCK_STREAM) -> list[int]:
+    socks = []
+    for _ in range(n):
+        s = socket.socket(socket.AF_INET, kind)
+        s.bind(("127.0.0.1", 0))
+        socks.append(s)
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
 
 
-def run_sideways(scn: SidewaysScenario, cfg: FieldConfig) -> DemoResult:
-    """Simulate the scenario with the compiled field; deterministic for a seed."""
-    scn.validate()
-    rng = np.random.default_rng(scn.seed)
-    field = cfg.build()
-    dt = 1.0 / scn.rate_hz
-    steps = int(round(scn.travel_m / (scn.speed_m_s * dt)))
-    sigma = math.radians(scn.bearing_noise_deg)
-    kappa = 1.0 / sigma**2  # von Mises concentration of Gaussian noise sigma
-    caller = (scn.caller_distance_m, scn.travel_m / 2.0)
-    times, poses, cents, spreads, errs = [], [], [], [], []
-    for k in range(steps + 1):
-        x, y, yaw = field.pose
-        true = math.atan2(caller[1] - y, caller[0] - x) - yaw
-        theta = true + rng.normal(0.0, sigma)
-        field.observe([theta], [kappa], [ATTRACT])
-        r = field.readouts()[ATTRACT]
-        c, s = math.cos(yaw), math.sin(yaw)
-        cx, cy = r.centroid
-        wx, wy = x + c * cx - s * cy, y + s * cx + c * cy
-        cov = np.array(r.covariance)
-        times.append(k * dt)
-        poses.append((x, y, yaw))
-        cents.append((wx, wy))
-        spreads.append(float(np.sqrt(np.linalg.eigvalsh(cov).max())))
-        errs.append(math.hypot(wx - caller[0], wy - caller[1]))
-        if k < steps:
-            field.predict(0.0, scn.speed_m_s * dt, 0.0, dt)
-    view = np.array(field.view()[ATTRACT])
-    return DemoResult(np.array(times), np.array(poses), np.array(cents), np.array(spreads),
-                      np.array(errs), caller, view, cfg.extent_m)
+def runtime_config(out: Path, tcp: list[int], udp: list[int], policy: str) -> Path:
+    ssl, sst, sep, post = tcp
+    odom, path = udp
+    text = (f'[runtime]\npolicy = "{policy}"\nlog_dir = ""\nstatus_every_s = 5.0\n\n'
+            f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
+            f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = {post}\n')
+    return atomic.write_text(out / "robot.toml", text)
 
 
-def plot_sideways(res: DemoResult, path: Path) -> Path:
+def _cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "acousticdiffusion.cli", *args]
+
+
+def run_demo(args: argparse.Namespace) -> dict[str, Any]:
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    tcp = free_ports(4)
+    udp = free_ports(2, socket.SOCK_DGRAM)
+    cfg_path = runtime_config(out, tcp, udp, args.policy)
+    run_dir = out / "run"
+    env = dict(os.environ)
+    rt_log = (out / "runtime.log").open("w")
+    runtime = subprocess.Popen(_cmd("run", "--config", str(cfg_path), "--run-dir", str(run_dir)), stdout=rt_log,
+                               stderr=subprocess.STDOUT, env=env)
+    try:
+        emu = subprocess.run(_cmd("odas-emulate", "--simulate", str(args.seed), "--caller", args.caller,
+                                  *(["--competing"] if args.competing else []), "--duration", str(args.duration),
+                                  "--ssl-port", str(tcp[0]), "--sst-port", str(tcp[1]), "--separated-port", str(tcp[2]),
+                                  "--odom-port", str(udp[0]), "--path-port", str(udp[1]), "--wait", "120",
+                                  "--truth-out", str(out / "truth.json")),
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        (out / "emulator.log").write_text(emu.stdout)
+        if emu.returncode != 0:
+            raise RuntimeError(f"the emulator failed (exit {emu.returncode}); see {out / 'emulator.log'}:\n{emu.stdout[-2000:]}")
+    finally:
+        runtime.send_signal(signal.SIGTERM)
+        try:
+            runtime.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            runtime.kill()
+        rt_log.close()
+    if runtime.returncode not in (0, -signal.SIGTERM):
+        raise RuntimeError(f"the runtime exited with {runtime.returncode}; see {out / 'runtime.log'}")
+    return report(out, run_dir)
+
+
+def _bearing_to(pose: list[float], x: float, y: float) -> float:
+    return math.remainder(math.atan2(y - pose[1], x - pose[0]) - pose[2], 2 * math.pi)
+
+
+def report(out: Path, run_dir: Path) -> dict[str, Any]:
+    from acousticdiffusion.runtime.replay_cli import replay_run_log
+
+    truth = json.loads((out / "truth.json").read_text())
+    latency = json.loads((run_dir / "latency.json").read_text())
+    rep = replay_run_log(run_dir, out / "replay")
+    callers = [s for s in truth["scene"]["sources"] if s["role"] == "caller"]
+    plans = [p for p in (json.loads(line) for line in (run_dir / "plans.jsonl").read_text().splitlines())]
+    poses = np.asarray(truth["poses"], dtype=np.float64)  # (t, x, y, yaw)
+    rows = []
+    for p in plans:
+        if p["type"] != "path" or not callers:
+            continue
+        end = p["path"][-1]
+        moved = math.hypot(*end) >= 0.05
+        err = abs(math.degrees(math.remainder(math.atan2(end[1], end[0]) - _bearing_to(p["pose"], callers[0]["x"], callers[0]["y"]), 2 * math.pi))) if moved else 180.0
+        rows.append((p["t"], err))
+    dist = np.hypot(poses[:, 1] - callers[0]["x"], poses[:, 2] - callers[0]["y"]) if callers else np.zeros(len(poses))
+    errs = np.array([e for _, e in rows])
+    metrics = {
+        "scene": truth["scene"], "duration_s": float(poses[-1, 0]) if len(poses) else 0.0,
+        "plans": sum(p["type"] == "path" for p in plans), "holds": sum(p["type"] == "hold" for p in plans),
+        "mean_bearing_error_deg": float(errs.mean()) if errs.size else None,
+        "within_30deg": float(np.mean(errs <= 30.0)) if errs.size else None,
+        "start_distance_m": float(dist[0]) if callers else None, "final_distance_m": float(dist[-1]) if callers else None,
+        "min_distance_m": float(dist.min()) if callers else None, "distance_driven_m": truth["distance_m"],
+        "collisions": truth["collisions"], "latency": latency, "replay": rep,
+    }
+    png = plot_demo(out / "demo.png", truth, plans, rows, dist, poses)
+    atomic.write_json(out / "metrics.json", metrics)
+    atomic.write_text(out / "report.md", markdown(metrics, png.name))
+    return metrics
+
+
+def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float, float]], dist: np.ndarray,
+              poses: np.ndarray) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    x, y, yaw = res.poses[-1]
-    c, s = math.cos(yaw), math.sin(yaw)
-
-    def to_robot(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        dx, dy = px - x, py - y
-        return c * dx + s * dy, -s * dx + c * dy
-
-    rel = np.clip(res.view - res.view.max(), -25.0, 0.0)  # log posterior up to a constant
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.8), gridspec_kw={"width_ratios": [1.1, 1]})
-    e = res.extent_m
-    im = ax.imshow(rel, origin="lower", extent=(-e, e, -e, e), cmap="magma", vmin=-25.0, vmax=0.0)
-    fig.colorbar(im, ax=ax, label="attract log posterior (relative to peak)")
-    px, py = to_robot(res.poses[:, 0], res.poses[:, 1])
-    ax.plot(px, py, "c-", lw=2, label="robot path")
-    ax.plot(0, 0, "c^", ms=9, label="robot (final)")
-    sx, sy = to_robot(np.array([res.caller[0]]), np.array([res.caller[1]]))
-    ax.plot(sx, sy, "g*", ms=16, mec="w", label="true caller")
-    cx, cy = to_robot(res.centroids[-1:, 0], res.centroids[-1:, 1])
-    ax.plot(cx, cy, "wx", ms=10, mew=2, label="field centroid")
-    ax.set_xlim(-2, e)
-    ax.set_ylim(-e / 2, e / 2)
-    ax.set_xlabel("x forward (m)")
-    ax.set_ylabel("y left (m)")
-    ax.set_title("Belief at the final pose (robot frame)")
-    ax.legend(loc="lower left", fontsize=8)
-    lateral = res.poses[:, 1] - res.poses[0, 1]
-    ax2.plot(lateral, res.errors, label="centroid error")
-    ax2.plot(lateral, res.spreads, "--", label="posterior spread (1 sd, major axis)")
-    ax2.axhline(0.5, color="grey", lw=0.8, ls=":")
-    ax2.set_xlabel("sideways travel (m)")
-    ax2.set_ylabel("metres")
-    ax2.set_yscale("log")
-    ax2.set_title("Triangulation from parallax")
-    ax2.legend()
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), gridspec_kw={"width_ratios": [1.2, 1, 1.1]})
+    ax = axes[0]
+    for o in truth["scene"]["obstacles"]:
+        ax.add_patch(plt.Circle((o["x"], o["y"]), o["radius"], color="0.6"))
+    colors = {"caller": "tab:green", "competing": "tab:orange", "distractor": "tab:red"}
+    for s in truth["scene"]["sources"]:
+        ax.plot(s["x"], s["y"], "*", ms=16, color=colors.get(s["role"], "k"), mec="k", label=f"{s['role']} ({s['cls']})")
+    ax.plot(poses[:, 1], poses[:, 2], "-", color="tab:blue", lw=2.5, label="driven path")
+    ax.plot(poses[0, 1], poses[0, 2], "b^", ms=10, label="start")
+    for p in plans[:: max(1, len(plans) // 8)]:
+        if p["type"] == "path":
+            x, y, yaw = p["pose"]
+            q = np.asarray(p["path"])
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            ax.plot(x + c * q[:, 0] - s_ * q[:, 1], y + s_ * q[:, 0] + c * q[:, 1], "-", color="tab:cyan", alpha=0.6, lw=1)
+    xs = [s["x"] for s in truth["scene"]["sources"]] + poses[:, 1].tolist()
+    ys = [s["y"] for s in truth["scene"]["sources"]] + poses[:, 2].tolist()
+    pad = 1.0
+    ax.set_xlim(min(xs) - pad, max(xs) + pad)
+    ax.set_ylim(min(ys) - pad, max(ys) + pad)
+    ax.set_aspect("equal")
+    ax.set_title("world (odom frame): sources, driven and published paths", fontsize=10)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3)
+    ax.grid(alpha=0.3)
+    belief = Path(path).parent / "replay" / "last_bev.npy"
+    if belief.exists():
+        bev = np.load(belief)
+        e = bev.shape[-1] * 0.25 / 2
+        axes[1].imshow(bev[1], origin="lower", extent=(-e, e, -e, e), cmap="magma", vmin=-1, vmax=0)
+        last = [p for p in plans if p["type"] == "path"][-1]
+        q = np.asarray(last["path"])
+        axes[1].plot(q[:, 0], q[:, 1], "w-", lw=2, label="last path")
+        for s in truth["scene"]["sources"]:
+            b = _bearing_to(last["pose"], s["x"], s["y"])
+            r = math.hypot(s["x"] - last["pose"][0], s["y"] - last["pose"][1])
+            axes[1].plot(r * math.cos(b), r * math.sin(b), "*", ms=14, color=colors.get(s["role"], "k"), mec="w")
+        axes[1].plot(0, 0, "c^", ms=9)
+        axes[1].set_title("attract belief at the last plan (robot frame)")
+        axes[1].legend(fontsize=7)
+    ax3 = axes[2]
+    if rows:
+        t, e = zip(*rows)
+        ax3.plot(t, e, "o-", ms=3, color="tab:purple", label="heading error to caller (deg)")
+        ax3.set_ylabel("bearing error (deg)")
+        ax3.set_ylim(0, 180)
+    ax4 = ax3.twinx()
+    ax4.plot(poses[:, 0], dist, "-", color="tab:green", label="distance to caller (m)")
+    ax4.set_ylabel("distance to caller (m)")
+    ax3.set_xlabel("time (s)")
+    ax3.set_title("bearing error of each published path; distance")
+    ax3.grid(alpha=0.3)
     fig.tight_layout()
-    out = atomic.save_figure(fig, path, dpi=110)
+    out = atomic.save_figure(fig, path, dpi=100)
     plt.close(fig)
     return out
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="report folder (default: runs/demo)")
-    parser.add_argument("--config", type=Path, help="TOML file with a [field] table (default: built-in)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--noise-deg", type=float, default=3.0, help="bearing noise, degrees (default 3)")
-    parser.add_argument("--distance", type=float, default=4.0, help="caller distance ahead, m (default 4)")
-    parser.add_argument("--travel", type=float, default=3.0, help="sideways travel, m (default 3)")
+def markdown(m: dict[str, Any], png: str) -> str:
+    lat = m["latency"]["stages"]
+    rows = "\n".join(f"| {k} | {v['count']} | {v['mean_ms']:.2f} | {v['p95_ms']:.2f} |" for k, v in lat.items())
+    rec = m["latency"]["recognizer"].get("recognizer")
+    rec_row = f"| recognizer (worker thread, per batch) | {rec['count']} | {rec['mean_ms']:.2f} | {rec['p95_ms']:.2f} |" if rec else ""
+    fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+    return f"""# AcousticDiffusion end-to-end demo
+
+Runtime (`acousticdiffusion run`) and emulated ODAS with a simulated robot
+(`acousticdiffusion odas-emulate --simulate {m['scene']['seed']}`) over loopback TCP/UDP, shipped models.
+
+![demo]({png})
+
+| | value |
+|---|---|
+| simulated time | {m['duration_s']:.1f} s |
+| plans / holds | {m['plans']} / {m['holds']} |
+| mean heading error to the caller | {fmt(m['mean_bearing_error_deg'], '.1f')} deg |
+| plans within 30 deg | {fmt(m['within_30deg'] and 100 * m['within_30deg'], '.1f')} % |
+| distance to caller: start / final / min | {fmt(m['start_distance_m'], '.2f')} / {fmt(m['final_distance_m'], '.2f')} / {fmt(m['min_distance_m'], '.2f')} m |
+| distance driven / collisions refused | {m['distance_driven_m']:.2f} m / {m['collisions']} |
+| offline replay of the run log | {m['replay']['plans']} plans, identical: {m['replay']['identical']} |
+
+## Latency (runtime process, ms)
+
+| stage | count | mean | P95 |
+|---|---:|---:|---:|
+{rows}
+{rec_row}
+"""
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = FieldConfig.from_toml(args.config) if args.config else FieldConfig()
-    scn = SidewaysScenario(caller_distance_m=args.distance, travel_m=args.travel,
-                           bearing_noise_deg=args.noise_deg, seed=args.seed)
-    res = run_sideways(scn, cfg)
-    print(f"Robot drives {scn.travel_m:.1f} m sideways past a caller {scn.caller_distance_m:.1f} m ahead; "
-          f"bearings with {scn.bearing_noise_deg:.1f} deg noise at {scn.rate_hz:.0f} Hz.")
-    print(f"{'t (s)':>6} {'moved (m)':>10} {'error (m)':>10} {'spread (m)':>11}")
-    rows = []
-    per_second = int(round(scn.rate_hz))
-    for k in range(0, len(res.times), per_second):
-        moved = res.poses[k, 1] - res.poses[0, 1]
-        rows.append({"t_s": float(res.times[k]), "moved_m": float(moved),
-                     "error_m": float(res.errors[k]), "spread_m": float(res.spreads[k])})
-        print(f"{res.times[k]:6.1f} {moved:10.2f} {res.errors[k]:10.3f} {res.spreads[k]:11.3f}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    png = plot_sideways(res, args.out / "belief.png")
-    moved = res.poses[:, 1] - res.poses[0, 1]
-    after2 = res.errors[moved >= 2.0 - 1e-9]
-    summary = {
-        "scenario": dataclasses.asdict(scn),
-        "field": dataclasses.asdict(cfg),
-        "per_second": rows,
-        "final_error_m": float(res.errors[-1]),
-        "max_error_after_2m_m": float(after2.max()) if after2.size else None,
-    }
-    atomic.write_json(args.out / "metrics.json", summary)
-    lines = ["# AcousticDiffusion demo: triangulating a caller from parallax", "",
-             f"![belief]({png.name})", "", "| t (s) | moved (m) | error (m) | spread (m) |", "|---|---|---|---|"]
-    lines += [f"| {r['t_s']:.1f} | {r['moved_m']:.2f} | {r['error_m']:.3f} | {r['spread_m']:.3f} |" for r in rows]
-    atomic.write_text(args.out / "report.md", "\n".join(lines) + "\n")
-    print(f"final centroid error {res.errors[-1]:.3f} m; report written to {args.out}/ (report.md, belief.png, metrics.json)")
+    t0 = time.monotonic()
+    try:
+        m = run_demo(args)
+    except RuntimeError as exc:
+        log.error("%s", exc)
+        return 1
+    print(f"demo: {m['plans']} plans in {m['duration_s']:.1f} s of scene; mean heading error "
+          f"{m['mean_bearing_error_deg']}; distance to caller {m['start_distance_m']} -> {m['final_distance_m']} m; "
+          f"replay identical: {m['replay']['identical']}; report in {args.out}/report.md ({time.monotonic() - t0:.0f} s)")
     return 0

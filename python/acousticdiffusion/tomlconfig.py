@@ -67,16 +67,21 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str = "config") -
     return cls(**kwargs)  # type: ignore[call-arg]
 
 
-def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
-    """Read ``[section]`` (or the whole file) of a TOML file into dataclass ``cls``."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The parsed file; ConfigError (naming the file) when it is missing or not TOML."""
     path = Path(path)
     try:
         with path.open("rb") as fh:
-            doc = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+
+
+def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
+    """Read ``[section]`` (or the whole file) of a TOML file into dataclass ``cls``."""
+    doc = read_toml(path)
     where = f"{path}"
     if section is not None:
         if section not in doc:
@@ -86,6 +91,16 @@ def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
         if not isinstance(doc, dict):
             raise ConfigError(f"{where}: must be a table")
     return from_mapping(cls, doc, where)
+
+
+def load_tables(cls: type[T], path: str | Path) -> T:
+    """A dataclass of dataclasses, one TOML table per field (missing tables keep their defaults)."""
+    kinds = {f.name: f.default.__class__ for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    doc = read_toml(path)
+    unknown = sorted(set(doc) - set(kinds))
+    if unknown:
+        raise ConfigError(f"{path}: unknown table(s) {unknown}; known: {sorted(kinds)}")
+    return cls(**{name: load(kind, path, name) for name, kind in kinds.items()})
 
 
 def to_toml(obj: Any, section: str | None = None) -> str:

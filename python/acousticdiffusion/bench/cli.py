@@ -19,6 +19,7 @@ TARGETS: dict[str, tuple[str, str]] = {
     "planners": ("acousticdiffusion.bench.planners", "A* and RRT* latency, success and path length"),
     "synth": ("acousticdiffusion.bench.synth", "training-window synthesis throughput"),
     "policy": ("acousticdiffusion.bench.policy", "policy replan latency, onnxruntime vs torch"),
+    "runtime": ("acousticdiffusion.bench.runtime", "live runtime tick latency per stage and memory, emulated ODAS at real time"),
 }
 
 

@@ -13,7 +13,7 @@ from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.scenes.library import LibraryConfig
 from acousticdiffusion.scenes.scene import SceneConfig
 from acousticdiffusion.sim.params import SimParams
-from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.tomlconfig import ConfigError, load_tables
 from acousticdiffusion.windows.builder import WindowConfig
 
 VAL_WINDOWS = 414
@@ -46,16 +46,7 @@ class SynthConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SynthConfig:
-        kinds = {f.name: f.default.__class__ for f in dataclasses.fields(cls)}
-        known = set(kinds)
-        import tomllib
-
-        with Path(path).open("rb") as fh:
-            doc = tomllib.load(fh)
-        unknown = sorted(set(doc) - known)
-        if unknown:
-            raise ConfigError(f"{path}: unknown table(s) {unknown}; known: {sorted(known)}")
-        return cls(**{name: load(kind, path, name) for name, kind in kinds.items()})
+        return load_tables(cls, path)
 
     def as_dict(self) -> dict[str, Any]:
         return {f.name: dataclasses.asdict(getattr(self, f.name)) for f in dataclasses.fields(self)}

@@ -21,6 +21,7 @@ from acousticdiffusion.scenes.library import HOP, Library
 from acousticdiffusion.scenes.motion import robot_motion
 from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.sim.doa import PHANTOM, SimSource, SimStream, simulate
+from acousticdiffusion.sim.geometry import array_directions
 from acousticdiffusion.sim.odas_format import separated_hops, ssl_messages, sst_messages
 from acousticdiffusion.sim.params import SimParams
 from acousticdiffusion.windows.layout import DISTRACTOR_CLASSES
@@ -48,6 +49,16 @@ def detectability(params: SimParams, cls: str) -> float:
     return 1.0 if i is None else params.distractor_detectability[i]
 
 
+def cached_recognition(scene: Scene, library: Library, source: int, track_id: int, t: float) -> RecognitionObs:
+    """The recognizer output for a track of ``source`` (PHANTOM: a noise clip), usable from ``t``."""
+    if source == PHANTOM:
+        cls, clip = "noise", track_id % library.count("noise")
+    else:
+        cls, clip = scene.sources[source].cls, scene.sources[source].clip
+    r = library.recognition[cls][clip]
+    return RecognitionObs(t, track_id, r.speech_logit, r.distress_prob, r.latent)
+
+
 def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: ExpertConfig, odas: OdasConfig,
                      with_audio: bool = False) -> Episode:
     rng = np.random.default_rng([scene.seed, 1])
@@ -57,17 +68,10 @@ def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: 
     th = np.arange(n) * hop_s
     # robot pose per hop (zero-order hold on the 100 Hz motion)
     idx = np.minimum(np.floor(th / (t_rel[1] - t_rel[0]) + 1e-9).astype(int), len(t_rel) - 1)
-    px, py, pyaw = poses[idx, 0], poses[idx, 1], poses[idx, 2]
-    tx, ty, tz = odas.array_translation
-    ax = px + np.cos(pyaw) * tx - np.sin(pyaw) * ty
-    ay = py + np.sin(pyaw) * tx + np.cos(pyaw) * ty
-    a_yaw = pyaw + odas.array_yaw
+    az_all, el_all = array_directions(scene.sources, poses[idx], odas)
     sources: list[SimSource] = []
-    for s in scene.sources:
-        dx, dy = s.x - ax, s.y - ay
-        az = np.arctan2(dy, dx) - a_yaw
-        az = (az + np.pi) % (2 * np.pi) - np.pi
-        el = np.arctan2(s.height - tz, np.hypot(dx, dy))
+    for i, s in enumerate(scene.sources):
+        az, el = az_all[i], el_all[i]
         hops = library.activity[s.cls].shape[1]
         k = (s.offset_hops + np.arange(n)) % hops
         active = library.activity[s.cls][s.clip][k]
@@ -82,17 +86,11 @@ def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: 
     odom = [OdomObs(float(t0 + t), float(p[0]), float(p[1]), float(p[2])) for t, p in zip(t_rel, poses)]
     recs: list[RecognitionObs] = []
     for tid in sorted(stream.track_source):
-        src = stream.track_source[tid]
         hops_alive = np.nonzero((stream.sst_id == tid).any(axis=1))[0]
         if hops_alive.size == 0:
             continue
         birth = float(stream.timestamp[hops_alive[0]]) * hop_s
-        if src == PHANTOM:
-            cls, clip = "noise", tid % library.count("noise")
-        else:
-            cls, clip = scene.sources[src].cls, scene.sources[src].clip
-        r = library.recognition[cls][clip]
-        recs.append(RecognitionObs(birth + RECOGNITION_DELAY_S, tid, r.speech_logit, r.distress_prob, r.latent))
+        recs.append(cached_recognition(scene, library, stream.track_source[tid], tid, birth + RECOGNITION_DELAY_S))
     recs.sort(key=lambda r: (r.t, r.track_id))
     return Episode(scene, stream, ssl_messages(stream), sst_messages(stream),
                    separated_hops(stream) if stream.separated is not None else None, odom, recs, hop_s, t0)

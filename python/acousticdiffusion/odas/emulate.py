@@ -15,6 +15,7 @@ import logging
 import re
 import socket
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 log = logging.getLogger(__name__)
@@ -107,23 +108,42 @@ def _connect(host: str, port: int, timeout: float) -> socket.socket:
             time.sleep(0.05)
 
 
-def emulate(capture: ReplayCapture, settings: EmulatorSettings) -> EmulationReport:
-    """Stream ``capture`` to a listener; raises ``ConnectionError`` when nobody listens or the
-    listener closes a socket (where ODAS would exit or die of SIGPIPE)."""
+Hop = tuple[bytes | None, bytes | None, bytes | None]
+"""One hop's writes: (SSL message, SST message, separated audio); None where the stream has nothing."""
+
+
+def capture_hops(capture: ReplayCapture) -> Iterator[Hop]:
+    for i in range(capture.hops):
+        yield tuple(items[i] if i < len(items) else None for items in (capture.ssl, capture.sst, capture.audio))  # type: ignore[misc]
+
+
+def emulate(capture: ReplayCapture | Iterable[Hop], settings: EmulatorSettings,
+            streams: tuple[bool, bool, bool] | None = None) -> EmulationReport:
+    """Stream a capture (or any iterable of per-hop writes, e.g. a closed-loop simulation; then
+    ``streams`` says which of SSL, SST, separated it produces) to a listener; raises
+    ``ConnectionError`` when nobody listens or the listener closes a socket (where ODAS would exit
+    or die of SIGPIPE)."""
     st = settings
-    streams = [(st.ssl_port, capture.ssl, "ssl"), (st.sst_port, capture.sst, "sst"), (st.separated_port, capture.audio, "separated")]
-    active = [(port, items, name) for port, items, name in streams if port >= 0 and items]
+    if isinstance(capture, ReplayCapture):
+        streams = (bool(capture.ssl), bool(capture.sst), bool(capture.audio))
+        hops: Iterable[Hop] = capture_hops(capture)
+    else:
+        if streams is None:
+            raise ValueError("emulate: say which streams a hop iterable produces (streams=(ssl, sst, separated))")
+        hops = capture
+    ports = [(st.ssl_port, "ssl"), (st.sst_port, "sst"), (st.separated_port, "separated")]
+    active = [(k, port, name) for k, ((port, name), has) in enumerate(zip(ports, streams)) if port >= 0 and has]
     if not active:
         raise ValueError("nothing to stream: every port is disabled or the capture is empty")
-    hops = capture.hops if st.max_hops <= 0 else min(capture.hops, st.max_hops)
     hop_s = st.hop_size / st.sample_rate
     socks: list[socket.socket] = []
     connections = 0
     sent = 0
+    n = 0
 
     def open_all() -> None:
         nonlocal connections
-        for port, _, name in active:
+        for _, port, name in active:
             socks.append(_connect(st.host, port, st.connect_timeout))
             log.info("connected %s to %s:%d", name, st.host, port)
         connections += 1
@@ -135,7 +155,9 @@ def emulate(capture: ReplayCapture, settings: EmulatorSettings) -> EmulationRepo
     t0 = time.monotonic()
     try:
         open_all()
-        for i in range(hops):
+        for i, hop in enumerate(hops):
+            if st.max_hops > 0 and i >= st.max_hops:
+                break
             if i in st.reconnect_at:
                 log.info("reconnecting before hop %d", i)
                 close_all()
@@ -144,10 +166,12 @@ def emulate(capture: ReplayCapture, settings: EmulatorSettings) -> EmulationRepo
                 delay = t0 + i * hop_s / st.speed - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            for sock, (_, items, _) in zip(socks, active):
-                if i < len(items):
-                    sock.sendall(items[i])
-                    sent += len(items[i])
+            for sock, (k, _, _) in zip(socks, active):
+                data = hop[k]
+                if data:
+                    sock.sendall(data)
+                    sent += len(data)
+            n = i + 1
     finally:
         close_all()
-    return EmulationReport(hops=hops, bytes_sent=sent, connections=connections, elapsed_s=time.monotonic() - t0)
+    return EmulationReport(hops=n, bytes_sent=sent, connections=connections, elapsed_s=time.monotonic() - t0)

@@ -45,7 +45,13 @@ def _plots(docs: Path, real: dict[str, Any], sim: list[dict[str, dict[str, Any]]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from acousticdiffusion.sim.fit import CAPTURES, ROTATING, STATIC, _rot_error_series, simulate_capture
+    from acousticdiffusion.sim.fit import (
+        CAPTURES,
+        ROTATING,
+        STATIC,
+        _rot_error_series,
+        simulate_capture,
+    )
 
     img = docs / "img"
     names = []

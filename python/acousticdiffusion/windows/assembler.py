@@ -67,6 +67,16 @@ class OdomHistory:
     def latest_t(self) -> float | None:
         return self._t[-1] if self._t else None
 
+    def prune(self, t: float) -> None:
+        """Forget samples that no ``at(t')`` with ``t' >= t`` can return (bounded memory in long runs)."""
+        i = bisect.bisect_right(self._t, t + 1e-9) - 1
+        if i > 0:
+            del self._t[:i]
+            del self._p[:i]
+
+    def __len__(self) -> int:
+        return len(self._t)
+
 
 class RecognitionStore:
     def __init__(self, recs: Iterable[RecognitionObs] = ()) -> None:
@@ -86,6 +96,22 @@ class RecognitionStore:
             return None
         i = bisect.bisect_right(got[0], t + 1e-9)
         return got[1][i - 1] if i else None
+
+    def prune(self, t: float, forget_after_s: float = 600.0) -> None:
+        """Keep, per track, the latest recognition at or before ``t`` and everything after it; forget
+        tracks whose newest recognition is older than ``forget_after_s``."""
+        for tid in list(self._by):
+            ts, rs = self._by[tid]
+            if ts[-1] < t - forget_after_s:
+                del self._by[tid]
+                continue
+            i = bisect.bisect_right(ts, t + 1e-9) - 1
+            if i > 0:
+                del ts[:i]
+                del rs[:i]
+
+    def __len__(self) -> int:
+        return sum(len(ts) for ts, _ in self._by.values())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,6 +211,9 @@ class OnlineAssembler:
                 break
             out.append(make_tick(k, self.clock, self._ssl.pop(k, None), self._tracks.pop(k, {}), self.odom, self.recs))
         self._next = max(self._next, upto + 1)
+        horizon = self.clock.time_of_tick(self._next)
+        self.odom.prune(horizon)
+        self.recs.prune(horizon)
         return out
 
     def flush(self) -> list[TickObs]:

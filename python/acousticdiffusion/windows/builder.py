@@ -52,6 +52,17 @@ class WindowConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class TrackView:
+    """An accepted SST track of the last tick, with its navigation role (for heading alignment and baselines)."""
+
+    track_id: int
+    bearing: float  # robot frame, radians
+    activity: float
+    attract: bool
+    preference: float  # 0 for NEUTRAL
+
+
+@dataclasses.dataclass(frozen=True)
 class WindowInputs:
     """One window's policy inputs (layout.INPUT_ARRAYS) at tick ``k``."""
 
@@ -60,6 +71,7 @@ class WindowInputs:
     pose: tuple[float, float, float]  # odom pose at the tick
     arrays: dict[str, np.ndarray]
     preferred_track: int | None
+    tracks: tuple[TrackView, ...] = ()
 
 
 def _rel(p0: tuple[float, float, float], p1: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -83,10 +95,16 @@ class WindowBuilder:
         self._rays: tuple[list[float], list[float], list[int]] = ([], [], [])
         self._latent: F32 | None = None
         self._preferred: int | None = None
+        self._views: tuple[TrackView, ...] = ()
 
     @property
     def ticks(self) -> int:
         return len(self._poses)
+
+    @property
+    def tick_time(self) -> float | None:
+        """ODAS time of the newest applied tick (None before the first)."""
+        return self._t if self._k is not None else None
 
     def apply(self, tick: TickObs) -> None:
         if tick.pose is None:
@@ -111,11 +129,13 @@ class WindowBuilder:
                     chan.append(0)
         tokens = np.zeros((L.DOA_SLOTS, L.DOA_FEATURES), dtype=np.float32)
         slot_ts = [-1] * L.DOA_SLOTS
+        views: list[TrackView] = []
         for tr in tick.tracks:
             if not tr.accepted:
                 continue
             role = roles.get(tr.track_id)
             attract = role is not None and role.role is Role.ATTRACT
+            views.append(TrackView(tr.track_id, tr.azimuth, tr.activity, attract, role.preference if role else 0.0))
             theta.append(tr.azimuth)
             kappa.append(self.field.kappa_for_strength(tr.activity))
             chan.append(ATTRACT if attract else NEUTRAL)
@@ -128,6 +148,7 @@ class WindowBuilder:
         if theta:
             self.field.observe(np.asarray(theta), np.asarray(kappa), np.asarray(chan, dtype=np.int64))
         self._rays = (theta, kappa, chan)
+        self._views = tuple(views)
         self._tokens.append(tokens)
         self._poses.append(tick.pose)
         best = [r for r in roles.values() if r.rank == 0 and r.role is Role.ATTRACT]
@@ -177,4 +198,4 @@ class WindowBuilder:
             shape, dtype = L.ARRAYS[name]
             if np.shape(arr) != shape:
                 raise AssertionError(f"window array {name} has shape {np.shape(arr)}, layout says {shape}")
-        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred)
+        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred, self._views)

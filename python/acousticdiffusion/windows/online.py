@@ -15,7 +15,7 @@ from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.windows.assembler import OnlineAssembler, TickClock, TickObs
 from acousticdiffusion.windows.builder import WindowBuilder, WindowConfig, WindowInputs
-from acousticdiffusion.windows.observations import OdomObs, RecognitionObs, ssl_from_event, sst_from_event
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs, SslObs, SstObs, ssl_from_event, sst_from_event
 
 log = logging.getLogger(__name__)
 
@@ -40,14 +40,20 @@ class OnlineWindows:
         """A parser event dict or an ``SslEvent`` / ``SstEvent``; returns the ticks it closed."""
         kind = ev.get("type") if isinstance(ev, dict) else type(ev).__name__
         if kind in ("ssl", "SslEvent"):
-            return self._apply(self.assembler.push_ssl(ssl_from_event(ev)))
+            return self.push_ssl(ssl_from_event(ev))
         if kind in ("sst", "SstEvent"):
-            return self._apply(self.assembler.push_sst(sst_from_event(ev)))
+            return self.push_sst(sst_from_event(ev))
         if kind in ("error", "ErrorEvent"):
             msg = ev.get("message") if isinstance(ev, dict) else ev.message
             log.warning("ODAS parse error: %s", msg)
             self.errors.append(str(msg))
         return 0
+
+    def push_ssl(self, m: SslObs) -> int:
+        return self._apply(self.assembler.push_ssl(m))
+
+    def push_sst(self, m: SstObs) -> int:
+        return self._apply(self.assembler.push_sst(m))
 
     def feed(self, stream: str, data: bytes) -> int:
         """Raw bytes of the ``ssl`` or ``sst`` stream, any chunking."""

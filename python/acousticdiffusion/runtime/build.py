@@ -1,0 +1,36 @@
+"""Assemble the runtime's parts from a ``RuntimeConfig``: recognizer stage, policy planner, core."""
+
+from __future__ import annotations
+
+import logging
+
+from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+from acousticdiffusion.recognizer.config import RecognizerConfig
+from acousticdiffusion.runtime.config import RuntimeConfig, resolve_model
+from acousticdiffusion.runtime.core import RuntimeCore
+from acousticdiffusion.runtime.planner import Planner, PolicyPlanner
+from acousticdiffusion.runtime.recognition import RecognitionStage
+from acousticdiffusion.windows.layout import LAYOUT_VERSION
+
+log = logging.getLogger(__name__)
+
+
+def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
+    rc = RecognizerConfig(checkpoint=str(resolve_model(cfg.runtime.recognizer)) if cfg.runtime.recognizer else None,
+                          threads=cfg.runtime.recognizer_threads, hop_s=cfg.runtime.recognizer_hop_s)
+    rec, _ = rc.build()
+    return RecognitionStage(rec, cfg.runtime.recognizer_hop_s)
+
+
+def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPlanner:
+    folder = resolve_model(cfg.runtime.policy)
+    policy = OnnxPolicy(folder, threads=cfg.runtime.policy_threads,
+                        expect={"recognizer_backend": recognizer_backend, "layout_version": LAYOUT_VERSION})
+    log.info("policy %s (step %s, %s prediction)", folder, policy.meta.get("step"), policy.cfg.prediction)
+    return PolicyPlanner(policy, align=cfg.runtime.align)
+
+
+def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None) -> RuntimeCore:
+    planner = planner or load_policy_planner(cfg, stage.recognizer.backend.name)
+    return RuntimeCore(planner, cfg.windows, cfg.odas, stage.speech_threshold, stage.beta,
+                       cfg.runtime.replan_period_s, cfg.runtime.seed)

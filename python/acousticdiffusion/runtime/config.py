@@ -1,0 +1,119 @@
+"""The runtime's configuration: ``configs/robot.toml``, one table per part (every key optional).
+
+``[runtime]`` models, threads, replanning and staleness limits, the run log; ``[odometry]`` where
+odometry comes from; ``[publish]`` where paths go; ``[odas_listener]`` the ports ODAS connects to;
+``[odas]`` the array extrinsic and flag thresholds; ``[windows]`` the belief field of the window.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+from acousticdiffusion.tomlconfig import ConfigError, load_tables
+from acousticdiffusion.windows.builder import WindowConfig
+
+TRANSPORTS = ("udp", "tcp", "ros2")
+
+
+def _positive(table: str, obj: object, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ConfigError(f"[{table}] `{name}` = {v!r}: must be a finite number > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopConfig:
+    """TOML ``[runtime]``."""
+
+    policy: str = "models/policy"
+    """Exported policy folder (``acousticdiffusion export``); relative paths are from the repository."""
+    recognizer: str = ""
+    """Recognizer checkpoint folder; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the shipped embedded one."""
+    policy_threads: int = 2
+    recognizer_threads: int = 1
+    replan_period_s: float = 0.65
+    """The paper requests replanning at about 1.5 Hz."""
+    recognizer_hop_s: float = 0.5
+    """Each active track is recognized every this many seconds of its audio, off the tick thread."""
+    align: bool = True
+    """Post-sampling heading alignment onto the nearest eligible ODAS bearing."""
+    seed: int = 0
+    """Seed of the sampling noise (plan n uses [seed, n]: replays draw the same noise)."""
+    odom_stale_s: float = 0.3
+    """Hold when no odometry arrived for this long."""
+    odas_stale_s: float = 0.5
+    """Hold when no ODAS message arrived for this long."""
+    log_dir: str = "runs/runtime"
+    """Each run writes a folder here (inputs, paths, latency); empty: no run log."""
+    status_every_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "recognizer_hop_s",
+                  "odom_stale_s", "odas_stale_s", "status_every_s")
+
+
+@dataclasses.dataclass(frozen=True)
+class OdometryConfig:
+    """TOML ``[odometry]``: JSON lines ``{"x": m, "y": m, "yaw": rad}`` (odom frame) over UDP or TCP,
+    or nav_msgs/Odometry over ROS 2."""
+
+    transport: str = "udp"
+    host: str = "127.0.0.1"
+    port: int = 9100
+    """UDP: the port datagrams are sent to; TCP: the port the runtime listens on (0: any free port)."""
+    topic: str = "/odom"
+
+    def __post_init__(self) -> None:
+        if self.transport not in TRANSPORTS:
+            raise ConfigError(f"[odometry] `transport` = {self.transport!r}: must be one of {TRANSPORTS}")
+        if not 0 <= self.port <= 65535:
+            raise ConfigError(f"[odometry] `port` = {self.port}: must be in 0..65535")
+
+
+@dataclasses.dataclass(frozen=True)
+class PublishConfig:
+    """TOML ``[publish]``: JSON lines of paths (robot frame) over UDP (sent to host:port) or TCP (the
+    runtime listens; every connected client gets every line), or nav_msgs/Path over ROS 2."""
+
+    transport: str = "udp"
+    host: str = "127.0.0.1"
+    port: int = 9101
+    topic: str = "/acousticdiffusion/path"
+    frame_id: str = "base_link"
+
+    def __post_init__(self) -> None:
+        if self.transport not in TRANSPORTS:
+            raise ConfigError(f"[publish] `transport` = {self.transport!r}: must be one of {TRANSPORTS}")
+        if not 0 <= self.port <= 65535:
+            raise ConfigError(f"[publish] `port` = {self.port}: must be in 0..65535")
+
+
+@dataclasses.dataclass(frozen=True)
+class RuntimeConfig:
+    runtime: LoopConfig = LoopConfig()
+    odometry: OdometryConfig = OdometryConfig()
+    publish: PublishConfig = PublishConfig()
+    odas_listener: ListenerSettings = ListenerSettings()
+    odas: OdasConfig = OdasConfig()
+    windows: WindowConfig = WindowConfig()
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> RuntimeConfig:
+        return load_tables(cls, path)
+
+
+def repo_root() -> Path:
+    return Path(__file__).resolve().parents[3]
+
+
+def resolve_model(path: str) -> Path:
+    """A model folder: as given if it exists, else relative to the repository (for the shipped models)."""
+    p = Path(path)
+    if p.exists() or p.is_absolute():
+        return p
+    q = repo_root() / p
+    return q if q.exists() else p

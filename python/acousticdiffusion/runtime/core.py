@@ -1,0 +1,172 @@
+"""The deterministic runtime loop: observations in (ODAS time base), plans out.
+
+``RuntimeCore.push(obs)`` takes one input (``SslObs``, ``SstObs``, ``OdomObs``, ``RecognitionObs`` or
+``Health``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
+track per tick) and, when the newest tick is at least ``replan_period_s`` after the last plan, builds
+the window, asks the planner for a path and returns the ``Plan``. ``Health(ok=False)`` returns a hold
+(zero-length path, with the reason) at once and suppresses planning until ``Health(ok=True)``.
+
+Nothing here reads a clock to decide anything (wall time is only measured for the latency report), so
+the same inputs in the same order give the same plans: the live service logs exactly these inputs and
+``replay`` feeds them back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from acousticdiffusion.field import ATTRACT
+from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.runtime.planner import Planner
+from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
+from acousticdiffusion.windows.observations import (
+    OdomObs,
+    RecognitionObs,
+    SslObs,
+    SstObs,
+)
+from acousticdiffusion.windows.online import OnlineWindows
+
+F32 = npt.NDArray[np.float32]
+
+
+@dataclasses.dataclass(frozen=True)
+class Health:
+    """The service's verdict on its inputs: ``ok=False`` holds the robot, with ``reason``."""
+
+    ok: bool
+    reason: str = ""
+
+
+Input = Union[SslObs, SstObs, OdomObs, RecognitionObs, Health]
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldEstimate:
+    """The belief field's caller estimate (ATTRACT channel readout, robot frame)."""
+
+    x: float
+    y: float
+    bearing: float
+    range: float
+    confidence: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    seq: int
+    k: int | None  # tick of the window (None for a hold before any tick)
+    t: float | None  # ODAS time of that tick
+    pose: tuple[float, float, float] | None  # odom pose at the tick; the path is in this robot frame
+    path: F32  # (K, 2); (0, 2) for a hold
+    hold: bool
+    reason: str
+    planner: str
+    preferred_track: int | None = None
+    field: FieldEstimate | None = None
+    source: tuple[float, float] | None = None
+    aligned_rad: float = 0.0
+    stages_ms: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    @property
+    def heading(self) -> float | None:
+        """Bearing of the path's end point (robot frame), None for a hold or a path that barely moves."""
+        if self.path.shape[0] == 0:
+            return None
+        x, y = float(self.path[-1, 0]), float(self.path[-1, 1])
+        return math.atan2(y, x) if math.hypot(x, y) >= 0.05 else None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "type": "hold" if self.hold else "path", "seq": self.seq, "k": self.k, "t": self.t,
+            "pose": list(self.pose) if self.pose else None, "planner": self.planner, "reason": self.reason,
+            "dt": 0.1, "path": self.path.astype(np.float64).tolist(), "preferred_track": self.preferred_track,
+            "field": dataclasses.asdict(self.field) if self.field else None,
+            "source": list(self.source) if self.source else None, "aligned_rad": self.aligned_rad,
+            "stages_ms": self.stages_ms,
+        }
+
+
+def field_estimate(window: WindowInputs) -> FieldEstimate:
+    r = np.asarray(window.arrays["readout"], dtype=np.float64)[ATTRACT]
+    return FieldEstimate(float(r[0]), float(r[1]), float(r[8]), float(r[9]), float(r[5]))
+
+
+class RuntimeCore:
+    def __init__(self, planner: Planner, windows: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float,
+                 replan_period_s: float = 0.65, seed: int = 0) -> None:
+        if not (math.isfinite(replan_period_s) and replan_period_s > 0):
+            raise ValueError(f"replan_period_s must be > 0, got {replan_period_s}")
+        self.planner = planner
+        self.online = OnlineWindows(windows, odas, speech_threshold, beta)
+        self.replan_period_s = replan_period_s
+        self.seed = seed
+        self.seq = 0
+        self.held: str | None = None  # the reason while held
+        self._last_plan_t: float | None = None
+        self._applied_before = 0
+        self.last_window: WindowInputs | None = None
+        self.last_apply_ms = 0.0
+
+    def push(self, obs: Input) -> list[Plan]:
+        t0 = time.perf_counter()
+        if isinstance(obs, SslObs):
+            self.online.push_ssl(obs)
+        elif isinstance(obs, SstObs):
+            self.online.push_sst(obs)
+        elif isinstance(obs, OdomObs):
+            self.online.push_odom(obs)
+        elif isinstance(obs, RecognitionObs):
+            self.online.push_recognition(obs)
+            return []
+        elif isinstance(obs, Health):
+            return self._health(obs)
+        else:
+            raise TypeError(f"not a runtime input: {type(obs).__name__}")
+        self.last_apply_ms = (time.perf_counter() - t0) * 1e3
+        return self._maybe_plan()
+
+    def _health(self, h: Health) -> list[Plan]:
+        if h.ok:
+            if self.held is not None:
+                self.held = None
+                self._last_plan_t = None  # plan at the next tick
+            return []
+        if self.held == h.reason:
+            return []
+        self.held = h.reason
+        w = self.last_window
+        plan = Plan(self.seq, w.k if w else None, w.t if w else None, w.pose if w else None, np.zeros((0, 2), np.float32),
+                    True, h.reason, self.planner.name)
+        self.seq += 1
+        return [plan]
+
+    def _maybe_plan(self) -> list[Plan]:
+        applied = self.online.ticks_applied
+        if applied == self._applied_before:
+            return []
+        self._applied_before = applied
+        if self.held is not None:
+            return []
+        t = self.online.builder.tick_time
+        assert t is not None
+        if self._last_plan_t is not None and t < self._last_plan_t + self.replan_period_s - 1e-9:
+            return []
+        t0 = time.perf_counter()
+        w = self.online.window()
+        t1 = time.perf_counter()
+        res = self.planner.plan(w, np.random.default_rng([self.seed, self.seq]))
+        stages = {"apply": self.last_apply_ms, "window": (t1 - t0) * 1e3, **res.stages_ms,
+                  "plan": (time.perf_counter() - t1) * 1e3}
+        self.last_window = w
+        self._last_plan_t = t
+        plan = Plan(self.seq, w.k, w.t, w.pose, res.path, False, "", self.planner.name, w.preferred_track,
+                    field_estimate(w), res.source, res.aligned_rad, stages)
+        self.seq += 1
+        return [plan]

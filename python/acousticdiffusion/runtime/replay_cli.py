@@ -1,0 +1,137 @@
+"""``acousticdiffusion replay PATH``: the runtime loop offline, over an ODAS capture or a run log.
+
+Capture folder (``ssl.json``, ``sst.json``, ``separated.raw``): recognizer, field and policy over the
+whole capture as fast as possible; writes ``plans.jsonl``, ``replay.png`` and ``summary.json`` (with
+the heading error against ``truth.json`` when there is one). Run log (``inputs.jsonl``, from
+``acousticdiffusion run``): feeds the recorded inputs to a fresh core built from the run's config and
+checks that every recorded path comes out again bit for bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("path", help="capture folder (or a scene name under the shared odas-captures), or a run-log folder")
+    parser.add_argument("--config", type=Path, default=None, help="runtime TOML (captures; a run log uses its own)")
+    parser.add_argument("--odometry", type=Path, default=None,
+                        help="odometry JSON lines {t, x, y, yaw} on the capture's time base (default: standing still)")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/replay/<name>)")
+    parser.add_argument("--after", type=float, default=3.0, help="score headings from this many seconds on (default 3)")
+
+
+def _config_of_run(folder: Path):  # type: ignore[no-untyped-def]
+    from acousticdiffusion.runtime.config import RuntimeConfig
+    from acousticdiffusion.tomlconfig import from_mapping
+
+    meta = json.loads((folder / "meta.json").read_text())
+    kinds = {f: getattr(RuntimeConfig(), f).__class__ for f in meta["config"]}
+    return RuntimeConfig(**{k: from_mapping(kinds[k], _tuples(v), f"{folder}/meta.json [{k}]") for k, v in meta["config"].items()})
+
+
+def _tuples(d: dict) -> dict:  # JSON turned the config's tuples into lists
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def replay_run_log(folder: Path, out: Path) -> dict:
+    from acousticdiffusion.runtime.build import build_core, load_stage
+    from acousticdiffusion.runtime.replay import run_inputs
+    from acousticdiffusion.runtime.runlog import read_inputs, read_plans
+
+    cfg = _config_of_run(folder)
+    stage = load_stage(cfg)
+    core = build_core(cfg, stage)
+    plans = run_inputs(core, read_inputs(folder))
+    recorded = read_plans(folder)
+    mismatch = None
+    for i, (a, b) in enumerate(zip(plans, recorded)):
+        if a.to_json()["path"] != b["path"] or a.hold != (b["type"] == "hold"):
+            mismatch = i
+            break
+    same = mismatch is None and len(plans) == len(recorded)
+    _write_plans(out, plans)
+    if core.last_window is not None:
+        atomic_npy(out / "last_bev.npy", core.last_window.arrays["bev"])
+    return {"run_log": str(folder), "plans": len(plans), "recorded": len(recorded), "identical": same,
+            "first_mismatch": mismatch}
+
+
+def atomic_npy(path: Path, arr) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+
+    from acousticdiffusion import atomic
+
+    atomic.write_with(path, "wb", lambda fh: np.save(fh, arr))
+
+
+def _write_plans(out: Path, plans) -> None:  # type: ignore[no-untyped-def]
+    from acousticdiffusion import atomic
+
+    atomic.write_text(out / "plans.jsonl", "".join(json.dumps(p.to_json()) + "\n" for p in plans))
+
+
+def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path | None, after_s: float) -> dict:
+    import numpy as np
+
+    from acousticdiffusion.runtime.build import build_core, load_stage
+    from acousticdiffusion.runtime.config import RuntimeConfig
+    from acousticdiffusion.runtime.plots import plot_replay
+    from acousticdiffusion.runtime.replay import (
+        caller_truth,
+        capture_inputs,
+        capture_odometry,
+        heading_errors,
+        read_odometry,
+        run_inputs,
+    )
+
+    cfg = RuntimeConfig.from_toml(config) if config else RuntimeConfig()
+    stage = load_stage(cfg)
+    core = build_core(cfg, stage)
+    odo = read_odometry(odometry) if odometry else capture_odometry(folder)
+    t0 = time.perf_counter()
+    plans = run_inputs(core, capture_inputs(folder, cfg.odas, stage, odo))
+    wall = time.perf_counter() - t0
+    truth = caller_truth(folder, cfg.odas, odo)
+    summary: dict = {"capture": str(folder), "plans": len(plans), "wall_s": wall,
+                     "odometry": str(odometry) if odometry else ("truth.json" if odo else "standing still")}
+    if truth is not None:
+        _, err = heading_errors(plans, truth, after_s)
+        if err.size:
+            summary.update({"scored_after_s": after_s, "scored_plans": int(err.size),
+                            "within_30deg": float(np.mean(err <= 30.0)), "median_error_deg": float(np.median(err)),
+                            "mean_error_deg": float(np.mean(err))})
+    _write_plans(out, plans)
+    bev = core.last_window.arrays["bev"] if core.last_window is not None else None
+    summary["plot"] = str(plot_replay(plans, bev, truth, out / "replay.png", title=f"replay: {folder.name}"))
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    from acousticdiffusion import atomic
+    from acousticdiffusion.odas.captures import resolve_capture
+    from acousticdiffusion.runtime.runlog import is_run_log
+
+    p = Path(args.path)
+    try:
+        if is_run_log(p):
+            out = args.out or p / "replay"
+            summary = replay_run_log(p, out)
+        else:
+            folder = resolve_capture(args.path)
+            out = args.out or Path("runs/replay") / folder.name
+            summary = replay_capture(folder, out, args.config, args.odometry, args.after)
+    except (FileNotFoundError, ValueError) as exc:
+        log.error("%s", exc)
+        return 2
+    atomic.write_json(out / "summary.json", summary)
+    print(json.dumps(summary, indent=1))
+    return 0 if summary.get("identical", True) else 1
+

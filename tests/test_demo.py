@@ -1,0 +1,26 @@
+"""The README's demo command: runtime and simulated robot as two processes over loopback."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from acousticdiffusion import cli
+from synth_helpers import needs_espeak
+
+
+@needs_espeak
+def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert cli.main(["demo", "--out", str(tmp_path), "--duration", "10"]) == 0
+    assert "replay identical: True" in capsys.readouterr().out
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["plans"] >= 10 and m["duration_s"] >= 9.9
+    assert m["replay"]["identical"] and m["replay"]["plans"] == m["plans"] + m["holds"]
+    assert m["distance_driven_m"] > 0.2  # the simulated robot followed the published paths
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert len(truth["plans"]) >= m["plans"]  # what the robot received over UDP
+    assert {"tick", "plan", "denoiser", "encoder"} <= set(m["latency"]["stages"])
+    png = (tmp_path / "demo.png").read_bytes()
+    assert png[:4] == b"\x89PNG" and len(png) > 20_000
+    report = (tmp_path / "report.md").read_text()
+    assert "demo.png" in report and "| tick |" in report

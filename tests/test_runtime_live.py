@@ -1,0 +1,73 @@
+"""The live runtime over loopback: ODAS emulated from a real capture, odometry over UDP, paths over UDP.
+
+One session, scripted: the capture streams at real time with a reconnect at 4 s (sockets closed and
+reopened, timestamps continue); odometry stops from 7.0 s to 8.5 s; after the capture ends, ODAS
+"restarts" (a fresh stream whose timeStamps start at 1 again). Then the run log is replayed offline.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from acousticdiffusion.odas.captures import default_captures_dir
+from acousticdiffusion.odas.emulate import EmulatorSettings
+from acousticdiffusion.runtime.config import LoopConfig, RuntimeConfig
+from acousticdiffusion.runtime.loopback import run_loopback
+from acousticdiffusion.runtime.replay_cli import replay_run_log
+
+CAPTURE = default_captures_dir() / "caller_only"
+pytestmark = pytest.mark.skipif(not CAPTURE.is_dir(), reason="ODAS captures not found")
+ODOM_GAP = (7.0, 8.5)
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):  # type: ignore[no-untyped-def]
+    run_dir = tmp_path_factory.mktemp("live") / "run"
+    cfg = RuntimeConfig(runtime=LoopConfig(log_dir="", status_every_s=2.0))
+    res = run_loopback(cfg, [(CAPTURE, EmulatorSettings(reconnect_at=(500,))), (CAPTURE, EmulatorSettings(max_hops=375))],
+                       run_dir=run_dir, odom_gap=ODOM_GAP)
+    return {"svc": res.service, "msgs": res.messages, "t0": res.t0, "odom_sent": res.odom_sent, "run_dir": run_dir,
+            "first": res.streams[0], "restart_at": res.stream_started[1]}
+
+
+def test_streams_plans_with_field_and_source_estimates(session) -> None:  # type: ignore[no-untyped-def]
+    paths = [m for _, m in session["msgs"] if m["type"] == "path"]
+    assert len(paths) >= 12
+    p = paths[-1]
+    assert len(p["path"]) == 80 and len(p["pose"]) == 3 and p["planner"] == "acousticdiffusion"
+    assert set(p["field"]) == {"x", "y", "bearing", "range", "confidence"} and len(p["source"]) == 2
+    assert session["svc"].errors == 0
+
+
+def test_stale_odometry_holds_within_half_a_second_and_recovers(session) -> None:  # type: ignore[no-untyped-def]
+    t0 = session["t0"]
+    last_before = max(t for t in session["odom_sent"] if t - t0 < ODOM_GAP[0])
+    holds = [(t, m) for t, m in session["msgs"] if m["type"] == "hold" and "odometry" in m["reason"]
+             and t > last_before]
+    assert holds, "no odometry hold published"
+    assert holds[0][0] - last_before < 0.5
+    resumed = [t for t, m in session["msgs"] if m["type"] == "path" and t > holds[0][0]]
+    assert resumed and resumed[0] - (t0 + ODOM_GAP[1]) < 1.5
+
+
+def test_reconnect_and_odas_restart_do_not_stop_planning(session) -> None:  # type: ignore[no-untyped-def]
+    assert session["first"].connections == 2
+    svc = session["svc"]
+    assert svc.timebase.restarts >= 1  # the second stream's timeStamps started again at 1
+    after_restart = [m for t, m in session["msgs"] if m["type"] == "path" and t > session["restart_at"] + 0.5]
+    assert after_restart, "no plan after the ODAS restart"
+    ks = [m["k"] for _, m in session["msgs"] if m["type"] == "path"]
+    assert ks == sorted(ks)  # ticks keep increasing across the restart
+
+
+def test_run_log_replays_bit_for_bit(session, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    run_dir = session["run_dir"]
+    assert {"meta.json", "inputs.jsonl", "plans.jsonl", "separated.raw", "latency.json"} <= {p.name for p in run_dir.iterdir()}
+    rep = replay_run_log(run_dir, tmp_path)
+    assert rep["identical"] and rep["plans"] == rep["recorded"] > 10
+    lat = json.loads((run_dir / "latency.json").read_text())
+    recorded = [json.loads(line) for line in (run_dir / "plans.jsonl").read_text().splitlines()]
+    assert lat["stages"]["tick"]["count"] > 100
+    assert lat["stages"]["denoiser"]["count"] == sum(p["type"] == "path" for p in recorded)

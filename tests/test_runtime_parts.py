@@ -1,0 +1,317 @@
+"""Runtime parts without sockets: time base, run-log encoding, the core's hold logic, config errors,
+odometry parsing, the ROS 2 adapter's conversions, the path follower and the closed-loop world."""
+
+from __future__ import annotations
+
+import math
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from acousticdiffusion.odas.emulate import EmulatorSettings, Hop
+from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.runtime import ros2
+from acousticdiffusion.runtime.config import RuntimeConfig
+from acousticdiffusion.runtime.core import Health, RuntimeCore
+from acousticdiffusion.runtime.latency import LatencyStats
+from acousticdiffusion.runtime.odometry import parse_line
+from acousticdiffusion.runtime.planner import PlannerResult, attraction_posterior
+from acousticdiffusion.runtime.runlog import (
+    RunLog,
+    decode_input,
+    encode_input,
+    read_inputs,
+)
+from acousticdiffusion.runtime.timebase import TimeBase
+from acousticdiffusion.sim.follower import PathFollower, to_odom
+from acousticdiffusion.tomlconfig import ConfigError
+from acousticdiffusion.windows.builder import TrackView, WindowConfig, WindowInputs
+from acousticdiffusion.windows.observations import (
+    OdomObs,
+    RecognitionObs,
+    SslObs,
+    SstObs,
+)
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+REPO = Path(__file__).resolve().parents[1]
+HOP_S = 128 / 16000
+
+
+# ---- time base ---------------------------------------------------------------------------------
+def test_timebase_keeps_stamps_then_continues_after_an_odas_restart() -> None:
+    tb = TimeBase()
+    assert [tb.message("sst", ts, 100.0 + ts * HOP_S) for ts in (1, 2, 3)] == [1, 2, 3]
+    assert tb.now(100.0 + 3 * HOP_S + 0.5) == pytest.approx(3 * HOP_S + 0.5)
+    # ODAS restarts 2 s later: its stamps begin at 1 again; the stream continues from "now", not from 1
+    wall = 100.0 + 3 * HOP_S + 2.0
+    ts = tb.message("sst", 1, wall)
+    assert tb.restarts == 1 and ts * HOP_S == pytest.approx(3 * HOP_S + 2.0, abs=HOP_S)
+    assert tb.message("sst", 2, wall + HOP_S) == ts + 1
+
+
+@given(st.lists(st.floats(0.0, 0.05), min_size=2, max_size=40))
+@settings(max_examples=60, deadline=None)
+def test_timebase_now_never_goes_back(gaps: list[float]) -> None:
+    tb = TimeBase()
+    wall, ts, last = 0.0, 1, -math.inf
+    for i, g in enumerate(gaps):
+        wall += g
+        if i % 3 == 0:
+            tb.message("ssl", ts, wall + 0.01 * (i % 2))  # jittered arrival
+            ts += 2
+        now = tb.now(wall)
+        assert now >= last
+        last = now
+
+
+def test_timebase_before_odas_is_an_error() -> None:
+    with pytest.raises(RuntimeError, match="no ODAS message yet"):
+        TimeBase().now(1.0)
+
+
+# ---- run log ------------------------------------------------------------------------------------
+def _inputs() -> list:
+    rng = np.random.default_rng(0)
+    return [
+        SslObs(5, rng.normal(size=4), rng.normal(size=4), rng.random(4), np.array([True, False, True, True])),
+        SstObs(6, np.array([3, 0, 9, 0]), np.array([0.1, np.nan, -2.0, np.nan]), rng.normal(size=4), rng.random(4),
+               np.array([True, False, False, False])),
+        OdomObs(0.123456789, 1.0 / 3.0, -2e-17, math.pi),
+        RecognitionObs(1.5, 9, -0.25, 0.75, rng.normal(size=128).astype(np.float32)),
+        Health(False, "no odometry for 0.31 s"),
+    ]
+
+
+def test_run_log_inputs_round_trip_exactly(tmp_path: Path) -> None:
+    log = RunLog(tmp_path, {"format": "test"}, record_audio=False)
+    for obs in _inputs():
+        log.input(obs)
+    log.close()
+    back = list(read_inputs(tmp_path))
+    for a, b in zip(_inputs(), back):
+        assert type(a) is type(b)
+        for f in a.__dataclass_fields__:
+            va, vb = getattr(a, f), getattr(b, f)
+            if isinstance(va, np.ndarray):
+                assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=True), f
+            else:
+                assert va == vb, f
+
+
+def test_run_log_skips_a_torn_last_line_and_rejects_unknown_types(tmp_path: Path) -> None:
+    log = RunLog(tmp_path, {}, record_audio=False)
+    log.input(_inputs()[2])
+    log.close()
+    with (tmp_path / "inputs.jsonl").open("a") as fh:
+        fh.write('{"type": "odom", "t": 1')  # the run died mid-write
+    assert len(list(read_inputs(tmp_path))) == 1
+    with pytest.raises(ValueError, match="unknown input type 'gps'"):
+        decode_input({"type": "gps"})
+    with pytest.raises(TypeError, match="not a runtime input"):
+        encode_input(3.0)  # type: ignore[arg-type]
+
+
+# ---- core: holds --------------------------------------------------------------------------------
+class CountingPlanner:
+    name = "counting"
+
+    def __init__(self) -> None:
+        self.calls: list[int] = []
+
+    def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
+        self.calls.append(window.k)
+        return PlannerResult(np.full((80, 2), float(rng.random()), np.float32), None, 0.0, {})
+
+
+def _feed(core: RuntimeCore, t_end: float, start_ts: int = 1) -> list:
+    plans = []
+    ts = start_ts
+    while ts * HOP_S <= t_end:
+        t = ts * HOP_S
+        plans += core.push(OdomObs(t, 0.0, 0.0, 0.0))
+        plans += core.push(SslObs(ts, np.array([0.5]), np.array([0.1]), np.array([0.6]), np.array([True])))
+        plans += core.push(SstObs(ts, np.array([4, 0]), np.array([0.5, np.nan]), np.array([0.1, np.nan]),
+                                  np.array([0.9, 0.0]), np.array([True, False])))
+        ts += 1
+    return plans
+
+
+def test_core_replans_every_period_holds_with_a_reason_and_resumes() -> None:
+    planner = CountingPlanner()
+    core = RuntimeCore(planner, WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.5, seed=3)
+    plans = _feed(core, 3.0)
+    ts = [p.t for p in plans]
+    assert len(plans) == 6 and np.allclose(np.diff(ts), 0.5)
+    hold = core.push(Health(False, "no odometry for 0.40 s"))
+    assert len(hold) == 1 and hold[0].hold and hold[0].path.shape == (0, 2) and "odometry" in hold[0].reason
+    assert core.push(Health(False, "no odometry for 0.40 s")) == []  # the same hold is not repeated
+    n = len(planner.calls)
+    assert _feed(core, 4.0, start_ts=int(3.0 / HOP_S) + 1) == [] and len(planner.calls) == n  # no planning while held
+    assert core.push(Health(True)) == []
+    again = _feed(core, 4.2, start_ts=int(4.0 / HOP_S) + 1)
+    assert again and not again[0].hold and again[0].t <= 4.0 + 0.1 + 1e-9
+
+
+def test_core_plans_are_deterministic_in_the_seed_and_sequence() -> None:
+    a = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=1), 2.0)
+    b = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=1), 2.0)
+    c = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=2), 2.0)
+    assert [p.path.tobytes() for p in a] == [p.path.tobytes() for p in b]
+    assert [p.path.tobytes() for p in a] != [p.path.tobytes() for p in c]
+
+
+def test_core_rejects_bad_settings_and_inputs() -> None:
+    with pytest.raises(ValueError, match="replan_period_s"):
+        RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.0)
+    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6)
+    with pytest.raises(TypeError, match="not a runtime input: str"):
+        core.push("ssl")  # type: ignore[arg-type]
+
+
+def test_attraction_posterior_shares_preference_among_attract_tracks() -> None:
+    tracks = (TrackView(1, 0.0, 1.0, True, 0.9), TrackView(2, 1.0, 1.0, False, 0.0), TrackView(3, 2.0, 1.0, True, 0.6))
+    post = attraction_posterior(tracks)
+    assert post.sum() == pytest.approx(1.0) and post[1] == 0.0 and post[0] == pytest.approx(0.6)
+    assert attraction_posterior((TrackView(1, 0.0, 1.0, False, 0.0),)).tolist() == [0.0]
+
+
+# ---- config and inputs --------------------------------------------------------------------------
+def test_robot_toml_is_the_documented_default() -> None:
+    assert RuntimeConfig.from_toml(REPO / "configs" / "robot.toml") == RuntimeConfig()
+
+
+@pytest.mark.parametrize("text, match", [
+    ('[odometry]\ntransport = "serial"\n', "transport"),
+    ("[runtime]\nreplan_period_s = 0.0\n", "replan_period_s"),
+    ("[publish]\nport = 70000\n", "port"),
+    ("[odometri]\nport = 1\n", "unknown table"),
+    ("[runtime]\npolicy_thread = 2\n", "policy_thread"),
+])
+def test_bad_runtime_config_names_the_field(tmp_path: Path, text: str, match: str) -> None:
+    p = tmp_path / "robot.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        RuntimeConfig.from_toml(p)
+
+
+def test_odometry_lines_are_checked_field_by_field() -> None:
+    assert parse_line(b'{"x": 1, "y": -2.5, "yaw": 0.25, "t": 3}') == (1.0, -2.5, 0.25)
+    for line, match in [(b"nope", "not JSON"), (b"[1, 2]", "JSON object"), (b'{"x": 1, "y": 2}', "`yaw`"),
+                        (b'{"x": NaN, "y": 0, "yaw": 0}', "`x`"), (b'{"x": true, "y": 0, "yaw": 0}', "`x`")]:
+        with pytest.raises(ValueError, match=match):
+            parse_line(line)
+
+
+def test_latency_stats_mean_and_p95() -> None:
+    s = LatencyStats(window=1000)
+    for v in range(1, 101):
+        s.add("plan", float(v))
+    got = s.summary()["plan"]
+    assert got["count"] == 100 and got["mean_ms"] == pytest.approx(50.5) and got["p95_ms"] == pytest.approx(95.05)
+    assert "| plan | 100 | 50.50 |" in s.table()
+
+
+# ---- ROS 2 adapter --------------------------------------------------------------------------------
+def test_ros2_without_rclpy_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(ros2, "available", lambda: False)
+    with pytest.raises(ros2.Ros2Unavailable, match="rclpy is not importable"):
+        ros2.Ros2Bridge("/odom", "/path", "base_link")
+
+
+@given(st.floats(-math.pi + 1e-6, math.pi - 1e-6))
+def test_ros2_yaw_of_inverts_a_yaw_quaternion(yaw: float) -> None:
+    assert ros2.yaw_of(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == pytest.approx(yaw, abs=1e-9)
+
+
+def test_ros2_bridge_converts_odometry_and_paths_with_a_stand_in_rclpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """rclpy cannot be installed here (it ships with ROS 2, not PyPI): exercise the bridge against
+    minimal stand-ins of the message types and node API it uses."""
+    NS = types.SimpleNamespace
+    node = NS(subs=[], pubs=[])
+
+    class Pub:
+        def __init__(self) -> None:
+            self.sent: list = []
+
+        def publish(self, m) -> None:  # type: ignore[no-untyped-def]
+            self.sent.append(m)
+
+    def create_node(name):  # type: ignore[no-untyped-def]
+        n = NS(name=name)
+        n.create_subscription = lambda typ, topic, cb, q: node.subs.append((topic, cb))
+        pub = Pub()
+        n.create_publisher = lambda typ, topic, q: (node.pubs.append((topic, pub)), pub)[1]
+        n.get_clock = lambda: NS(now=lambda: NS(to_msg=lambda: "stamp"))
+        n.destroy_node = lambda: None
+        return n
+
+    state = {"ok": False}
+    rclpy = types.ModuleType("rclpy")
+    rclpy.ok = lambda: state["ok"]  # type: ignore[attr-defined]
+    rclpy.init = lambda: state.update(ok=True)  # type: ignore[attr-defined]
+    rclpy.shutdown = lambda: state.update(ok=False)  # type: ignore[attr-defined]
+    rclpy.create_node = create_node  # type: ignore[attr-defined]
+    rclpy.spin = lambda n: None  # type: ignore[attr-defined]
+
+    class PoseStamped:
+        def __init__(self) -> None:
+            self.header = None
+            self.pose = NS(position=NS(x=0.0, y=0.0), orientation=NS(z=0.0, w=1.0))
+
+    class Path_:
+        def __init__(self) -> None:
+            self.header = NS(frame_id="", stamp=None)
+            self.poses: list = []
+
+    nav = types.ModuleType("nav_msgs.msg")
+    nav.Odometry, nav.Path = object, Path_  # type: ignore[attr-defined]
+    geo = types.ModuleType("geometry_msgs.msg")
+    geo.PoseStamped = PoseStamped  # type: ignore[attr-defined]
+    for name, mod in {"rclpy": rclpy, "nav_msgs": types.ModuleType("nav_msgs"), "nav_msgs.msg": nav,
+                      "geometry_msgs": types.ModuleType("geometry_msgs"), "geometry_msgs.msg": geo}.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    monkeypatch.setattr(ros2, "available", lambda: True)
+    bridge = ros2.Ros2Bridge("/odom", "/ad/path", "base_link")
+    (topic, cb), = node.subs
+    assert topic == "/odom"
+    yaw = 0.7
+    cb(NS(pose=NS(pose=NS(position=NS(x=1.5, y=-2.0), orientation=NS(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))))))
+    (s,) = bridge.drain()
+    assert (s.x, s.y) == (1.5, -2.0) and s.yaw == pytest.approx(yaw)
+    bridge.publish({"path": [[0.0, 0.0], [1.0, 1.0], [1.0, 2.0]]})
+    (_, pub), = node.pubs
+    msg = pub.sent[0]
+    assert msg.header.frame_id == "base_link" and len(msg.poses) == 3
+    assert msg.poses[1].pose.position.x == 1.0
+    assert 2 * math.atan2(msg.poses[0].pose.orientation.z, msg.poses[0].pose.orientation.w) == pytest.approx(math.pi / 4)
+    bridge.close()
+    assert not state["ok"]
+
+
+# ---- simulated robot ------------------------------------------------------------------------------
+def test_follower_drives_to_the_end_of_a_path_and_stops_on_a_hold() -> None:
+    f = PathFollower()
+    pose = (1.0, 2.0, 0.5)
+    path = np.stack([np.linspace(0.05, 2.0, 80), np.linspace(0.0, 1.0, 80) ** 2], axis=1)
+    f.set_path(path, pose)
+    goal = to_odom(pose, path)[-1]
+    x, y, yaw = pose
+    for _ in range(4000):
+        v, w = f.command((x, y, yaw))
+        assert 0.0 <= v <= 0.35 + 1e-12 and abs(w) <= 0.5 + 1e-12
+        x, y, yaw = x + v * math.cos(yaw) * 0.01, y + v * math.sin(yaw) * 0.01, yaw + w * 0.01
+    assert math.hypot(x - goal[0], y - goal[1]) < 0.1
+    f.set_path(np.zeros((0, 2)), (x, y, yaw))
+    assert f.command((x, y, yaw)) == (0.0, 0.0)
+
+
+def test_emulate_takes_any_iterable_of_hops_and_needs_the_stream_list() -> None:
+    from acousticdiffusion.odas.emulate import emulate
+
+    hops: list[Hop] = [(b"{}\n", None, None)]
+    with pytest.raises(ValueError, match="streams="):
+        emulate(hops, EmulatorSettings())

@@ -1,0 +1,105 @@
+"""``acousticdiffusion replay`` over the real ODAS captures with the shipped models, the torch-free
+import path of the runtime, and the end-to-end demo command."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from acousticdiffusion import cli
+from acousticdiffusion.odas.captures import default_captures_dir
+from acousticdiffusion.runtime.build import build_core, load_stage
+from acousticdiffusion.runtime.config import RuntimeConfig
+from acousticdiffusion.runtime.replay import caller_truth, capture_inputs, run_inputs
+from acousticdiffusion.windows.observations import OdomObs
+
+CAPTURES = default_captures_dir()
+needs_captures = pytest.mark.skipif(not CAPTURES.is_dir(), reason="ODAS captures not found")
+TURN_DEG_S = 15.0  # rotating_caller: the caller sweeps +15 deg/s in the array frame = the robot turning at -15 deg/s
+
+
+def turning_odometry() -> list[OdomObs]:
+    return [OdomObs(float(t), 0.0, 0.0, -math.radians(TURN_DEG_S) * float(t)) for t in np.arange(0.0, 12.2, 0.02)]
+
+
+def replay(name: str, odometry: list[OdomObs] | None = None):  # type: ignore[no-untyped-def]
+    cfg = RuntimeConfig()
+    stage = load_stage(cfg)
+    core = build_core(cfg, stage)
+    folder = CAPTURES / name
+    plans = run_inputs(core, capture_inputs(folder, cfg.odas, stage, odometry))
+    return plans, caller_truth(folder, cfg.odas, odometry)
+
+
+def per_tick_errors(plans, truth, after_s: float = 3.0) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """At every 10 Hz tick after ``after_s``: the error of the path published last (holds excluded)."""
+    live = [p for p in plans if not p.hold]
+    out = []
+    for k in range(int(after_s * 10), int(live[-1].t * 10) + 1):
+        t = k / 10
+        cur = [p for p in live if p.t <= t + 1e-9]
+        if not cur:
+            continue
+        p = cur[-1]
+        h = p.heading
+        out.append(180.0 if h is None else abs(math.degrees(math.remainder(h - truth(t), 2 * math.pi))))
+    return np.asarray(out)
+
+
+@needs_captures
+@pytest.mark.parametrize("name", ["caller_only", "caller_vs_phone", "caller_vs_speaker"])
+def test_replay_heads_for_the_caller(name: str) -> None:
+    plans, truth = replay(name)
+    err = per_tick_errors(plans, truth)
+    assert err.size >= 80
+    assert np.mean(err <= 30.0) >= 0.80, f"{name}: within 30 deg in {np.mean(err <= 30):.0%} of ticks; errors {np.round(err[::5])}"
+
+
+@needs_captures
+def test_replay_follows_a_caller_while_the_robot_turns() -> None:
+    plans, truth = replay("rotating_caller", turning_odometry())
+    err = per_tick_errors(plans, truth)
+    assert np.mean(err <= 30.0) >= 0.80, np.round(err[::5])
+    # the caller sweeps 180 deg through the robot frame; the published heading sweeps with it
+    heads = [(p.t, p.heading) for p in plans if not p.hold and p.heading is not None and p.t > 3.0]
+    t, h = np.array(heads).T
+    slope = np.polyfit(t, np.degrees(np.unwrap(h)), 1)[0]
+    assert 10.0 < slope < 20.0  # deg/s, the caller moves at 15
+
+
+@needs_captures
+def test_replay_command_writes_plans_plot_and_summary(tmp_path: Path) -> None:
+    assert cli.main(["replay", "caller_vs_phone", "--out", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["plans"] >= 15 and s["scored_plans"] >= 10 and 0.0 <= s["within_30deg"] <= 1.0
+    lines = (tmp_path / "plans.jsonl").read_text().splitlines()
+    assert len(lines) == s["plans"] and json.loads(lines[-1])["type"] in ("path", "hold")
+    assert (tmp_path / "replay.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_replay_of_a_missing_folder_is_a_clear_error(tmp_path: Path, caplog) -> None:  # type: ignore[no-untyped-def]
+    assert cli.main(["replay", str(tmp_path / "nope")]) == 2
+    assert "no capture folder" in caplog.text
+
+
+@needs_captures
+def test_runtime_never_imports_torch_or_transformers(tmp_path: Path) -> None:
+    code = f"""
+import sys
+from acousticdiffusion.runtime.service import RuntimeService
+from acousticdiffusion.runtime import run_cli, replay_cli
+from acousticdiffusion.runtime.replay_cli import replay_capture
+from pathlib import Path
+s = replay_capture(Path({str(CAPTURES / 'caller_only')!r}), Path({str(tmp_path)!r}), None, None, 3.0)
+assert s["plans"] > 10
+bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'transformers'))
+print('IMPORTED', bad)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "IMPORTED []" in out.stdout
