@@ -54,7 +54,12 @@ def report(results: dict[str, Any], val: Path, seeds: list[int], command: str) -
              f"Regenerate with `{command}` (docs/policy.md has the whole recipe).", "",
              f"Validation split `{val}` ({results['windows']} windows), sampling seeds {seeds}, mean ± sample std over "
              "seeds, onnxruntime path, no ODAS steering.", ""]
-    lines += ["### Table III: prediction target", "",
+    return "\n".join(lines + tables_2_3(results)) + "\n"
+
+
+def tables_2_3(results: dict[str, Any]) -> list[str]:
+    """Markdown of Tables III and II (per model) with the paper's values and the expert's beside ours."""
+    lines = ["### Table III: prediction target", "",
               "The expert column scores the supervision itself on the same windows: the ceiling an imitating",
               "policy can reach on this data (the paper does not report it).", "",
               "| metric | " + " | ".join(f"{name} ({m['prediction']}) | paper" for name, m in results["models"].items())
@@ -92,7 +97,7 @@ def report(results: dict[str, Any], val: Path, seeds: list[int], command: str) -
                          f"{enc['median_displacement_m']['mean']:.2f} |")
             lines.append(f"| no caller: within 0.05 m (%) | {nc['n']} / 118 | {_fmt(nc['within_0.05m_pct'])} | 1.69 | "
                          f"{enc['within_0.05m_pct']['mean']:.2f} |")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:

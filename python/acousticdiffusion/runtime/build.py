@@ -33,4 +33,5 @@ def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPl
 def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None) -> RuntimeCore:
     planner = planner or load_policy_planner(cfg, stage.recognizer.backend.name)
     return RuntimeCore(planner, cfg.windows, cfg.odas, stage.speech_threshold, stage.beta,
-                       cfg.runtime.replan_period_s, cfg.runtime.seed)
+                       cfg.runtime.replan_period_s, cfg.runtime.seed, cfg.runtime.inherit_within_deg,
+                       cfg.runtime.inherit_for_s)

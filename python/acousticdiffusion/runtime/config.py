@@ -41,6 +41,10 @@ class LoopConfig:
     """Each active track is recognized every this many seconds of its audio, off the tick thread."""
     align: bool = True
     """Post-sampling heading alignment onto the nearest eligible ODAS bearing."""
+    inherit_within_deg: float = 20.0
+    """A new ODAS track this close (odom frame) to one that ended with a recognition inherits it."""
+    inherit_for_s: float = 3.0
+    """... if that track ended at most this long ago (0 disables track continuity)."""
     seed: int = 0
     """Seed of the sampling noise (plan n uses [seed, n]: replays draw the same noise)."""
     odom_stale_s: float = 0.3
@@ -52,6 +56,10 @@ class LoopConfig:
     status_every_s: float = 5.0
 
     def __post_init__(self) -> None:
+        for name in ("inherit_within_deg", "inherit_for_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"[runtime] `{name}` = {v!r}: must be a finite number >= 0")
         _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "recognizer_hop_s",
                   "odom_stale_s", "odas_stale_s", "status_every_s")
 

@@ -23,6 +23,7 @@ import numpy.typing as npt
 
 from acousticdiffusion.field import ATTRACT
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.runtime.continuity import TrackContinuity
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
 from acousticdiffusion.windows.observations import (
@@ -100,7 +101,8 @@ def field_estimate(window: WindowInputs) -> FieldEstimate:
 
 class RuntimeCore:
     def __init__(self, planner: Planner, windows: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float,
-                 replan_period_s: float = 0.65, seed: int = 0) -> None:
+                 replan_period_s: float = 0.65, seed: int = 0, inherit_within_deg: float = 20.0,
+                 inherit_for_s: float = 3.0) -> None:
         if not (math.isfinite(replan_period_s) and replan_period_s > 0):
             raise ValueError(f"replan_period_s must be > 0, got {replan_period_s}")
         self.planner = planner
@@ -113,16 +115,20 @@ class RuntimeCore:
         self._applied_before = 0
         self.last_window: WindowInputs | None = None
         self.last_apply_ms = 0.0
+        self.continuity = TrackContinuity(math.radians(inherit_within_deg), inherit_for_s, odas.hop_size / odas.sample_rate)
 
     def push(self, obs: Input) -> list[Plan]:
         t0 = time.perf_counter()
         if isinstance(obs, SslObs):
             self.online.push_ssl(obs)
         elif isinstance(obs, SstObs):
+            for r in self.continuity.on_sst(obs, self.online.assembler.odom):
+                self.online.push_recognition(r)
             self.online.push_sst(obs)
         elif isinstance(obs, OdomObs):
             self.online.push_odom(obs)
         elif isinstance(obs, RecognitionObs):
+            self.continuity.on_recognition(obs)
             self.online.push_recognition(obs)
             return []
         elif isinstance(obs, Health):

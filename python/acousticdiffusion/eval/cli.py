@@ -1,0 +1,128 @@
+"""``acousticdiffusion eval``: regenerate the paper's tables II-V and the plots from this repository.
+
+Offline (the ``val`` split, three sampling seeds, ONNX path): Table II (human-directed navigation),
+III (epsilon vs x0, for every model given), IV (conditioning ablations of the first model). Closed
+loop (``eval.closed_loop``): Table V for AcousticDiffusion, A* and RRT* on the same simulated trials.
+Writes ``results.md``, ``results.json`` and ``img/eval_*.png`` under ``--out``; ``--quick`` is a small
+run (48 windows, one seed, two 8 s trials) for the test suite. The val split is synthesized first when
+its folder does not exist (``synth --split val --seed 2``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--model", type=Path, action="append", default=None,
+                        help="exported policy (repeatable; default models/policy and models/policy-x0)")
+    parser.add_argument("--val", type=Path, default=Path("runs/data/val"), help="val split (made when missing)")
+    parser.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--trials", type=int, default=20, help="closed-loop trials per planner (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=30.0, help="seconds per closed-loop trial (default %(default)s)")
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--quick", action="store_true", help="48 windows, seed 0, 2 trials of 8 s (a smoke run)")
+
+
+def _models(args: argparse.Namespace) -> list[Path]:
+    from acousticdiffusion.runtime.config import resolve_model
+
+    if args.model:
+        return [resolve_model(str(m)) for m in args.model]
+    return [p for p in (resolve_model("models/policy"), resolve_model("models/policy-x0")) if (p / "policy.json").exists()]
+
+
+QUICK_WINDOWS = 48
+
+
+def _val_windows(args: argparse.Namespace) -> tuple[str, dict]:
+    """(layout version, windows) of the val split; synthesized first when missing (quick: only its
+    first shard, which a later full run keeps: shards are deterministic and resumable)."""
+    from acousticdiffusion.dataset.config import SynthConfig, default_config_path
+    from acousticdiffusion.dataset.shards import generate, load_dataset, make_plan, read_shard
+
+    if (args.val / "manifest.json").exists():
+        manifest, windows = load_dataset(args.val)
+        return manifest["layout_version"], windows
+    cfg = SynthConfig.from_toml(default_config_path())
+    plan = make_plan(cfg, "val", 2, None)
+    if args.quick:
+        log.info("no val split at %s: synthesizing its first shard (seed 2)", args.val)
+        generate(cfg, args.val, "val", 2, None, shard=(0, plan.shards), workers=1)
+        windows, meta = read_shard(args.val / plan.shard_name(0))
+        return meta["layout_version"], windows
+    log.info("no val split at %s: synthesizing it (414 windows, seed 2)", args.val)
+    generate(cfg, args.val, "val", 2, None, workers=2)
+    manifest, windows = load_dataset(args.val)
+    return manifest["layout_version"], windows
+
+
+def closed_loop(model: Path, trials: int, duration_s: float, threads: int) -> tuple[dict[str, Any], Any, list]:
+    from acousticdiffusion.dataset.config import SynthConfig, default_config_path
+    from acousticdiffusion.eval.baselines import GridBaseline
+    from acousticdiffusion.eval.closed_loop import TrialConfig, run_trial, table5
+    from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+    from acousticdiffusion.runtime.planner import PolicyPlanner
+    from acousticdiffusion.scenes.library import get_library
+    from acousticdiffusion.sim.world import make_scene
+
+    cfg = SynthConfig.from_toml(default_config_path())
+    lib = get_library(cfg.library, "val")
+    ad = PolicyPlanner(OnnxPolicy(model, threads=threads))
+    results: dict[str, list] = {"acousticdiffusion": [], "astar": [], "rrtstar": []}
+    scenes = []
+    for i in range(trials):
+        sc = make_scene(cfg, lib, 1000 + i, "female" if i % 2 == 0 else "male", i % 3 == 2)
+        scenes.append(sc)
+        obstacles = lambda sc=sc: sc.obstacles  # noqa: E731
+        planners = {"acousticdiffusion": ad, "astar": GridBaseline("astar", obstacles),
+                    "rrtstar": GridBaseline("rrtstar", obstacles, seed=i)}
+        for name, pl in planners.items():
+            results[name].append(run_trial(sc, lib, cfg, pl, TrialConfig(duration_s=duration_s, seed=i)))
+        log.info("closed-loop trial %d/%d: %s", i + 1, trials,
+                 ", ".join(f"{n} {results[n][-1].summary()['mean_error_deg']:.0f} deg" for n in results))
+    return table5(results), results, scenes
+
+
+def run(args: argparse.Namespace) -> int:
+    from acousticdiffusion import atomic
+    from acousticdiffusion.eval import plots
+    from acousticdiffusion.eval.offline import offline_tables, subset
+    from acousticdiffusion.eval.report import markdown
+    from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+
+    if args.quick:
+        args = argparse.Namespace(**{**vars(args), "seeds": [0], "trials": 2, "duration": 8.0})
+    models = _models(args)
+    if not models:
+        log.error("no exported policy found (models/policy); give --model")
+        return 2
+    t0 = time.monotonic()
+    layout, windows = _val_windows(args)
+    val = args.val
+    windows = subset(windows, QUICK_WINDOWS if args.quick else None)
+    policies = {m.name: OnnxPolicy(m, threads=args.threads, expect={"layout_version": layout}) for m in models}
+    off = offline_tables(policies, windows, args.seeds, models[0].name, progress=lambda s: log.info("offline: %s", s))
+    t5, trials, scenes = closed_loop(models[0], args.trials, args.duration, args.threads)
+    img = args.out / "img"
+    figs = {"trajectories": plots.trajectories(img / "eval_trajectories.png", scenes, trials),
+            "error": plots.error_over_time(img / "eval_error.png", trials, args.duration)}
+    results = {"command": "acousticdiffusion eval" + (" --quick" if args.quick else ""), "val": str(val),
+               "models": {m.name: str(m) for m in models}, "offline": off, "table5": t5,
+               "closed_loop": {"trials": args.trials, "duration_s": args.duration,
+                               "per_trial": {n: [dataclasses.replace(t, plans=[]).summary() for t in ts] for n, ts in trials.items()}},
+               "figures": {k: str(v.relative_to(args.out)) for k, v in figs.items()}, "wall_s": time.monotonic() - t0}
+    atomic.write_json(args.out / "results.json", results)
+    atomic.write_text(args.out / "results.md", markdown(results, quick=args.quick))
+    print(json.dumps({"table5": {n: {k: round(v, 2) for k, v in r.items() if k in ("mean_error_deg", "final_distance_mean_m")}
+                                 for n, r in t5.items()}, "out": str(args.out)}))
+    return 0
