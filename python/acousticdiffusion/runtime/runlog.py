@@ -79,19 +79,20 @@ class RunLog:
     def input(self, obs: Input) -> None:
         self._inputs.write(json.dumps(encode_input(obs)) + "\n")
         self.inputs += 1
-        self._maybe_flush()
+        self.maybe_flush()
 
     def plan(self, plan_json: dict[str, Any]) -> None:
         self._plans.write(json.dumps(plan_json) + "\n")
         self.plans += 1
-        self._maybe_flush()
+        self.maybe_flush()
 
     def audio(self, hop: bytes) -> None:
         if self._audio is not None:
             self._audio.write(hop)
-            self._maybe_flush()
+            self.maybe_flush()
 
-    def _maybe_flush(self) -> None:
+    def maybe_flush(self) -> None:
+        """Flush when ``flush_s`` has passed since the last flush (call it from an idle loop too)."""
         now = time.monotonic()
         if now - self._flushed >= self.flush_s:
             self.flush()

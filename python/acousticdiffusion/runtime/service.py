@@ -231,6 +231,8 @@ class RuntimeService:
                     self._push(r)
                 now = time.monotonic()
                 self._check_health(now)
+                if self.runlog is not None:
+                    self.runlog.maybe_flush()
                 if now - last_status >= self.cfg.runtime.status_every_s:
                     last_status = now
                     self._status()
