@@ -315,3 +315,65 @@ def test_emulate_takes_any_iterable_of_hops_and_needs_the_stream_list() -> None:
     hops: list[Hop] = [(b"{}\n", None, None)]
     with pytest.raises(ValueError, match="streams="):
         emulate(hops, EmulatorSettings())
+
+
+# ---- sockets: odometry feed and path publisher ------------------------------------------------------
+def _wait(cond, timeout: float = 5.0) -> None:  # type: ignore[no-untyped-def]
+    import time
+
+    end = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.01)
+
+
+@pytest.mark.parametrize("transport", ["udp", "tcp"])
+def test_odometry_feed_receives_lines_and_skips_bad_ones(transport: str) -> None:
+    import socket
+
+    from acousticdiffusion.runtime.config import OdometryConfig
+    from acousticdiffusion.runtime.odometry import OdometryFeed
+
+    feed = OdometryFeed(OdometryConfig(transport=transport, port=0))
+    try:
+        kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
+        s = socket.socket(socket.AF_INET, kind)
+        payload = b'{"x": 1, "y": 2, "yaw": 0.5}\nnot json\n{"x": 3, "y": 4, "yaw": -0.5}\n'
+        if transport == "udp":
+            s.sendto(payload, ("127.0.0.1", feed.port))
+        else:
+            s.connect(("127.0.0.1", feed.port))
+            s.sendall(payload[:20])  # a line split across segments
+            s.sendall(payload[20:])
+        got: list = []
+        _wait(lambda: len(got.extend(feed.drain()) or got) >= 2)  # type: ignore[func-returns-value]
+        assert [(g.x, g.y, g.yaw) for g in got] == [(1.0, 2.0, 0.5), (3.0, 4.0, -0.5)]
+        assert feed.errors == 1
+        s.close()
+    finally:
+        feed.close()
+
+
+def test_tcp_publisher_sends_every_line_to_every_client_and_drops_gone_ones() -> None:
+    import json
+    import socket
+
+    from acousticdiffusion.runtime.config import PublishConfig
+    from acousticdiffusion.runtime.publish import PathPublisher
+
+    pub = PathPublisher(PublishConfig(transport="tcp", port=0))
+    try:
+        a, b = socket.create_connection(("127.0.0.1", pub.port)), socket.create_connection(("127.0.0.1", pub.port))
+        _wait(lambda: len(pub._clients) == 2)
+        pub.publish({"type": "hold", "seq": 0})
+        for c in (a, b):
+            c.settimeout(5)
+            assert json.loads(c.recv(4096).decode().splitlines()[0]) == {"type": "hold", "seq": 0}
+        b.close()
+        for i in range(50):  # writes to the closed client fail sooner or later; it is dropped, a keeps receiving
+            pub.publish({"type": "path", "seq": i + 1})
+        _wait(lambda: len(pub._clients) == 1)
+        assert pub.sent == 51
+        a.close()
+    finally:
+        pub.close()
