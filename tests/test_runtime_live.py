@@ -60,6 +60,8 @@ def test_reconnect_and_odas_restart_do_not_stop_planning(session) -> None:  # ty
     assert after_restart, "no plan after the ODAS restart"
     ks = [m["k"] for _, m in session["msgs"] if m["type"] == "path"]
     assert ks == sorted(ks)  # ticks keep increasing across the restart
+    kinds = [json.loads(line)["type"] for line in (session["run_dir"] / "inputs.jsonl").read_text().splitlines()]
+    assert kinds.count("reset") == 1  # the restart dropped the old track ids' recognitions
 
 
 def test_run_log_replays_bit_for_bit(session, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -14,7 +14,7 @@ from acousticdiffusion.odas.emulate import EmulatorSettings, Hop
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.runtime import ros2
 from acousticdiffusion.runtime.config import RuntimeConfig
-from acousticdiffusion.runtime.core import Health, RuntimeCore
+from acousticdiffusion.runtime.core import Health, RuntimeCore, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
 from acousticdiffusion.runtime.odometry import parse_line
 from acousticdiffusion.runtime.planner import PlannerResult, attraction_posterior
@@ -83,6 +83,7 @@ def _inputs() -> list:
         OdomObs(0.123456789, 1.0 / 3.0, -2e-17, math.pi),
         RecognitionObs(1.5, 9, -0.25, 0.75, rng.normal(size=128).astype(np.float32)),
         Health(False, "no odometry for 0.31 s"),
+        TrackReset(),
     ]
 
 
@@ -154,6 +155,35 @@ def test_core_replans_every_period_holds_with_a_reason_and_resumes() -> None:
     assert core.push(Health(True)) == []
     again = _feed(core, 4.2, start_ts=int(4.0 / HOP_S) + 1)
     assert again and not again[0].hold and again[0].t <= 4.0 + 0.1 + 1e-9
+
+
+def test_track_reset_forgets_recognitions_of_the_old_track_ids() -> None:
+    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6)
+    core.push(RecognitionObs(0.0, 4, 5.0, 0.9, np.zeros(128, np.float32)))
+    assert core.online.assembler.recs.at(4, 1.0) is not None
+    core.push(TrackReset())
+    assert core.online.assembler.recs.at(4, 1.0) is None  # a new track 4 after the restart is someone else
+
+
+def test_track_continuity_hands_a_recognition_to_the_same_voice_after_a_pause() -> None:
+    from acousticdiffusion.runtime.continuity import TrackContinuity
+    from acousticdiffusion.windows.assembler import OdomHistory
+
+    tc = TrackContinuity(math.radians(20.0), 3.0, HOP_S)
+    odom = OdomHistory([OdomObs(0.0, 0.0, 0.0, 0.0), OdomObs(2.0, 0.0, 0.0, 1.0)])  # turned 1 rad meanwhile
+    rec = RecognitionObs(0.5, 4, 6.0, 0.95, np.ones(128, np.float32))
+    tc.on_recognition(rec)
+    on = lambda ts, ids, az: tc.on_sst(SstObs(ts, np.array(ids), np.array(az), np.zeros(len(ids)),  # noqa: E731
+                                              np.ones(len(ids)), np.array([i != 0 for i in ids])), odom)
+    assert on(100, [4, 0], [0.30, np.nan]) == []
+    assert on(150, [0, 0], [np.nan, np.nan]) == []  # track 4 ends (silence)
+    # 2 s later, the robot has turned by 1 rad: the same world direction is now at 0.30 - 1.0 rad
+    assert on(400, [0, 9], [np.nan, 2.5]) == []  # far from it: no inheritance
+    (got,) = on(401, [7, 9], [0.30 - 1.0 + 0.05, 2.5])
+    assert got.track_id == 7 and got.speech_logit == 6.0 and np.array_equal(got.latent, rec.latent)
+    assert on(402, [7, 9], [0.25 - 1.0, 2.5]) == []  # inherited once
+    assert on(500, [0, 0], [np.nan, np.nan]) == []  # 7 and 9 end
+    assert on(500 + int(3.5 / HOP_S), [0, 12], [np.nan, 0.30 - 1.0]) == []  # 3.5 s later: too late, forgotten
 
 
 def test_core_plans_are_deterministic_in_the_seed_and_sequence() -> None:

@@ -1,7 +1,7 @@
 """The deterministic runtime loop: observations in (ODAS time base), plans out.
 
-``RuntimeCore.push(obs)`` takes one input (``SslObs``, ``SstObs``, ``OdomObs``, ``RecognitionObs`` or
-``Health``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
+``RuntimeCore.push(obs)`` takes one input (``SslObs``, ``SstObs``, ``OdomObs``, ``RecognitionObs``,
+``Health`` or ``TrackReset``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
 track per tick) and, when the newest tick is at least ``replan_period_s`` after the last plan, builds
 the window, asks the planner for a path and returns the ``Plan``. ``Health(ok=False)`` returns a hold
 (zero-length path, with the reason) at once and suppresses planning until ``Health(ok=True)``.
@@ -25,6 +25,7 @@ from acousticdiffusion.field import ATTRACT
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.runtime.continuity import TrackContinuity
 from acousticdiffusion.runtime.planner import Planner
+from acousticdiffusion.windows.assembler import RecognitionStore
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
 from acousticdiffusion.windows.observations import (
     OdomObs,
@@ -45,7 +46,14 @@ class Health:
     reason: str = ""
 
 
-Input = Union[SslObs, SstObs, OdomObs, RecognitionObs, Health]
+@dataclasses.dataclass(frozen=True)
+class TrackReset:
+    """ODAS restarted: its track ids start again, so recognitions of the old ids must not carry over."""
+
+    reason: str = "ODAS restarted"
+
+
+Input = Union[SslObs, SstObs, OdomObs, RecognitionObs, Health, TrackReset]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,6 +141,11 @@ class RuntimeCore:
             return []
         elif isinstance(obs, Health):
             return self._health(obs)
+        elif isinstance(obs, TrackReset):
+            self.online.assembler.recs = RecognitionStore()
+            c = self.continuity
+            self.continuity = TrackContinuity(c.within_rad, c.keep_s, c.hop_s)
+            return []
         else:
             raise TypeError(f"not a runtime input: {type(obs).__name__}")
         self.last_apply_ms = (time.perf_counter() - t0) * 1e3

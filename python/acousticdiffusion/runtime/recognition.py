@@ -27,9 +27,15 @@ log = logging.getLogger(__name__)
 class RecognitionStage:
     def __init__(self, recognizer: Recognizer, hop_s: float = 0.5) -> None:
         self.recognizer = recognizer
+        self.hop_s = hop_s
         spec = recognizer.spec
         self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, hop_s)
         self.sample_rate = spec.sample_rate
+
+    def reset(self) -> None:
+        """Forget every track's audio (ODAS restarted: its track ids start again)."""
+        spec = self.recognizer.spec
+        self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, self.hop_s)
 
     @property
     def speech_threshold(self) -> float:
@@ -52,12 +58,14 @@ class RecognitionStage:
 
 class RecognitionWorker:
     """``submit`` due windows; ``drain`` finished recognitions. Keeps at most ``backlog`` batches:
-    when the recognizer falls behind, the oldest batch is dropped (and counted), never the tick."""
+    when the recognizer falls behind, the oldest batch is dropped (and counted), never the tick.
+    ``new_generation()`` (after an ODAS restart) discards results of windows submitted before it."""
 
     def __init__(self, stage: RecognitionStage, backlog: int = 4) -> None:
         self.stage = stage
-        self._in: queue.Queue[tuple[list[DueWindow], float] | None] = queue.Queue()
-        self._out: queue.Queue[RecognitionObs] = queue.Queue()
+        self._in: queue.Queue[tuple[list[DueWindow], float, int] | None] = queue.Queue()
+        self._out: queue.Queue[tuple[int, RecognitionObs]] = queue.Queue()
+        self.generation = 0
         self.backlog = backlog
         self.dropped = 0
         self.latency = LatencyStats()
@@ -74,21 +82,24 @@ class RecognitionWorker:
                 log.warning("recognizer behind: dropped a batch of windows (%d so far)", self.dropped)
             except queue.Empty:
                 break
-        self._in.put((due, t))
+        self._in.put((due, t, self.generation))
+
+    def new_generation(self) -> None:
+        self.generation += 1
 
     def drain(self) -> list[RecognitionObs]:
-        return drain(self._out)
+        return [r for g, r in drain(self._out) if g == self.generation]
 
     def _loop(self) -> None:
         while True:
             item = self._in.get()
             if item is None:
                 return
-            due, t = item
+            due, t, gen = item
             t0 = time.perf_counter()
             try:
                 for r in self.stage.recognize(due, t):
-                    self._out.put(r)
+                    self._out.put((gen, r))
             except Exception:  # keep the runtime alive; the error is logged with its traceback
                 log.exception("recognizer failed on %d window(s)", len(due))
             self.latency.add("recognizer", (time.perf_counter() - t0) * 1e3)

@@ -1,7 +1,7 @@
 """The run log: every input the runtime core consumed and every plan it made, replayable bit for bit.
 
 A run folder holds ``meta.json`` (config, models, versions; written atomically at start), ``inputs.jsonl``
-(one core input per line, in the order the core consumed it), ``plans.jsonl`` (one plan per line),
+(one core input per line, in the order the core consumed it: ssl, sst, odom, rec, health, reset), ``plans.jsonl`` (one plan per line),
 ``separated.raw`` (the separated audio as received, ODAS's format, when recorded) and, at the end,
 ``latency.json``. JSON floats are written with ``repr`` and read back exactly; float32 arrays
 (latents) round-trip through float64 exactly. Lines are flushed at least every ``flush_s`` seconds,
@@ -21,7 +21,7 @@ from typing import Any, BinaryIO, TextIO
 import numpy as np
 
 from acousticdiffusion import atomic
-from acousticdiffusion.runtime.core import Health, Input
+from acousticdiffusion.runtime.core import Health, Input, TrackReset
 from acousticdiffusion.windows.observations import (
     OdomObs,
     RecognitionObs,
@@ -32,7 +32,8 @@ from acousticdiffusion.windows.observations import (
 log = logging.getLogger(__name__)
 
 INPUTS, PLANS, META, AUDIO, LATENCY = "inputs.jsonl", "plans.jsonl", "meta.json", "separated.raw", "latency.json"
-_KINDS: dict[type, str] = {SslObs: "ssl", SstObs: "sst", OdomObs: "odom", RecognitionObs: "rec", Health: "health"}
+_KINDS: dict[type, str] = {SslObs: "ssl", SstObs: "sst", OdomObs: "odom", RecognitionObs: "rec", Health: "health",
+                           TrackReset: "reset"}
 _TYPES = {v: k for k, v in _KINDS.items()}
 _DTYPES = {"accepted": np.bool_, "ids": np.int64, "latent": np.float32}
 

@@ -32,7 +32,7 @@ from acousticdiffusion.odas.live import (
 )
 from acousticdiffusion.runtime.build import build_core, load_stage
 from acousticdiffusion.runtime.config import RuntimeConfig, resolve_model
-from acousticdiffusion.runtime.core import Health, Input, Plan
+from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
 from acousticdiffusion.runtime.odometry import OdometryFeed, OdomSample
 from acousticdiffusion.runtime.publish import PathPublisher
@@ -155,7 +155,12 @@ class RuntimeService:
             self._push(dataclasses.replace(ssl_from_event(ev), timestamp=ts))
         elif isinstance(ev, SstEvent):
             self._last_odas = wall
+            restarts = self.timebase.restarts
             ts = self.timebase.message("sst", ev.timestamp, wall)
+            if self.timebase.restarts != restarts:  # ODAS restarted: track ids start again
+                self.stage.reset()
+                self.worker.new_generation()
+                self._push(TrackReset())
             self._push(dataclasses.replace(sst_from_event(ev), timestamp=ts))
         elif isinstance(ev, AudioEvent):
             if ev.stream != "separated":
