@@ -209,7 +209,8 @@ class RuntimeService:
         elif wall - self._last_odom > rt.odom_stale_s:
             reason = f"no odometry for {wall - self._last_odom:.2f} s"
         ok = not reason
-        if ok != self.health.ok or (not ok and self.core.held is None):
+        kind = reason.split(" for ")[0]  # "no odometry for 0.31 s" and "... 0.35 s" are the same hold
+        if ok != self.health.ok or (not ok and (self.core.held is None or kind != self.health.reason.split(" for ")[0])):
             self.health = Health(ok, reason)
             if ok:
                 log.info("inputs healthy: planning")
