@@ -1,10 +1,12 @@
-"""The shipped policy loads with onnxruntime only, matches this code's layout, and points at callers."""
+"""The shipped policies (models/policy: x0 prediction, the runtime's default; models/policy-eps:
+epsilon prediction) load with onnxruntime only, match this code's layout, and point at callers."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from acousticdiffusion import cli
 from acousticdiffusion.dataset.shards import load_dataset
@@ -12,12 +14,13 @@ from acousticdiffusion.policy.evaluate import sample_split, table3
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 from acousticdiffusion.windows import layout as L
 
-MODEL = Path(__file__).resolve().parents[1] / "models" / "policy"
+MODELS = Path(__file__).resolve().parents[1] / "models"
 
 
-def test_shipped_policy_matches_the_layout_and_recognizer(tmp_path: Path) -> None:
-    pol = OnnxPolicy(MODEL, expect={"layout_version": L.LAYOUT_VERSION, "recognizer_backend": "embedded"})
-    assert pol.cfg.prediction == "epsilon" and pol.cfg.inference_steps == 16
+@pytest.mark.parametrize("name, prediction", [("policy", "sample"), ("policy-eps", "epsilon")])
+def test_shipped_policy_matches_the_layout_and_recognizer(tmp_path: Path, name: str, prediction: str) -> None:
+    pol = OnnxPolicy(MODELS / name, expect={"layout_version": L.LAYOUT_VERSION, "recognizer_backend": "embedded"})
+    assert pol.cfg.prediction == prediction and pol.cfg.inference_steps == 16
     split = tmp_path / "split"
     assert cli.main(["synth", "--out", str(split), "--windows", "48", "--seed", "11", "--split", "train",
                      "--no-progress"]) == 0
@@ -25,7 +28,7 @@ def test_shipped_policy_matches_the_layout_and_recognizer(tmp_path: Path) -> Non
     paths = sample_split(pol, pol.cfg, pol.stats, windows, seed=0)
     assert np.isfinite(paths).all()
     t3 = table3([paths], windows)
-    # a random heading would average 90 deg; the shipped model is far better (val: about 21 deg)
+    # a random heading would average 90 deg; the shipped models are far better (val: 17.5 and 19.1 deg)
     assert t3["bearing_error_deg"]["mean"] < 45.0, t3["bearing_error_deg"]
     # windows without a caller: the policy mostly stays put, like the expert
     none = windows["has_caller"] == 0

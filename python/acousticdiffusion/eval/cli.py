@@ -23,7 +23,7 @@ log = logging.getLogger(__name__)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", type=Path, action="append", default=None,
-                        help="exported policy (repeatable; default models/policy and models/policy-x0)")
+                        help="exported policy (repeatable; default every models/policy*, models/policy first)")
     parser.add_argument("--val", type=Path, default=Path("runs/data/val"), help="val split (made when missing)")
     parser.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -38,7 +38,9 @@ def _models(args: argparse.Namespace) -> list[Path]:
 
     if args.model:
         return [resolve_model(str(m)) for m in args.model]
-    return [p for p in (resolve_model("models/policy"), resolve_model("models/policy-x0")) if (p / "policy.json").exists()]
+    root = resolve_model("models")
+    found = sorted(p for p in root.glob("policy*") if (p / "policy.json").exists())
+    return sorted(found, key=lambda p: p.name != "policy")  # the runtime's default first
 
 
 QUICK_WINDOWS = 48

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import warnings
 from pathlib import Path
 
@@ -64,6 +65,7 @@ def export_onnx(net: PolicyNet, stats_dict: dict, out: str | Path, meta: dict, o
 
     with atomic.atomic_path(out / WEIGHTS_FILE) as tmp:
         save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(tmp))
+        os.chmod(tmp, 0o644)  # save_file recreates the file with the temp file's private mode
     full_meta = {"format": MODEL_FORMAT, "policy": net.cfg.to_dict(), "stats": stats_dict, **meta}
     atomic.write_json(out / META_FILE, full_meta)
     report = parity(net, out)
