@@ -94,5 +94,5 @@ def test_world_bearings_follow_the_robot_and_obstacles_stop_it(tmp_path_factory)
     world.scene = dataclasses.replace(world.scene, obstacles=(wall,))
     for _ in range(200):
         world.advance(5, lambda p: (0.35, 0.0))
-    assert world.collisions > 0
+    assert world.blocked_hops > 0
     assert math.hypot(world.pose[0] - wall.x, world.pose[1] - wall.y) >= wall.radius + 0.2 - 1e-9

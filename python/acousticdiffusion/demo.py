@@ -128,7 +128,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
         "within_30deg": float(np.mean(errs <= 30.0)) if errs.size else None,
         "start_distance_m": float(dist[0]) if callers else None, "final_distance_m": float(dist[-1]) if callers else None,
         "min_distance_m": float(dist.min()) if callers else None, "distance_driven_m": truth["distance_m"],
-        "collisions": truth["collisions"], "latency": latency, "replay": rep,
+        "blocked_hops": truth["blocked_hops"], "latency": latency, "replay": rep,
     }
     png = plot_demo(out / "demo.png", truth, plans, rows, dist, poses)
     atomic.write_json(out / "metrics.json", metrics)
@@ -220,7 +220,7 @@ Runtime (`acousticdiffusion run`) and emulated ODAS with a simulated robot
 | mean heading error to the caller | {fmt(m['mean_bearing_error_deg'], '.1f')} deg |
 | plans within 30 deg | {fmt(m['within_30deg'] and 100 * m['within_30deg'], '.1f')} % |
 | distance to caller: start / final / min | {fmt(m['start_distance_m'], '.2f')} / {fmt(m['final_distance_m'], '.2f')} / {fmt(m['min_distance_m'], '.2f')} m |
-| distance driven / collisions refused | {m['distance_driven_m']:.2f} m / {m['collisions']} |
+| distance driven / hops blocked by an obstacle (8 ms each) | {m['distance_driven_m']:.2f} m / {m['blocked_hops']} |
 | offline replay of the run log | {m['replay']['plans']} plans, identical: {m['replay']['identical']} |
 
 ## Latency (runtime process, ms)

@@ -47,7 +47,7 @@ class TrialResult:
     poses: np.ndarray  # (M, 4) t, x, y, yaw of the robot
     final_distance_m: float
     start_distance_m: float
-    collisions: int
+    blocked_hops: int
     plans: list[Plan]
     last_bev: np.ndarray | None = None  # the last planning window's BEV stack (robot frame at last_pose)
     last_pose: tuple[float, float, float] | None = None
@@ -60,7 +60,7 @@ class TrialResult:
                 "windows": int(w.size), "windows_within_15deg": int((np.degrees(w) <= 15.0).sum()),
                 "compute_mean_ms": float(self.compute_ms.mean()) if self.compute_ms.size else float("nan"),
                 "final_distance_m": self.final_distance_m, "start_distance_m": self.start_distance_m,
-                "collisions": self.collisions}
+                "blocked_hops": self.blocked_hops}
 
 
 def plan_error_deg(plan: Plan, caller_xy: tuple[float, float]) -> float:
@@ -119,7 +119,7 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
     lw = core.last_window
     return TrialResult(planner.name, scene.index, np.array([p.t for p in live], dtype=float),
                        np.array([plan_error_deg(p, caller) for p in live]), np.array([compute_ms(p) for p in live]),
-                       pa, float(d[-1]), float(d[0]), world.collisions, plans,
+                       pa, float(d[-1]), float(d[0]), world.blocked_hops, plans,
                        None if lw is None else lw.arrays["bev"], None if lw is None else lw.pose)
 
 
@@ -141,7 +141,7 @@ def table5(results: dict[str, list[TrialResult]]) -> dict[str, Any]:
                      "median_replan_period_ms": float(np.median(periods) * 1e3) if periods.size else float("nan"),
                      "final_distance_mean_m": float(fd.mean()), "final_distance_median_m": float(np.median(fd)),
                      "start_distance_mean_m": float(np.mean([t.start_distance_m for t in trials])),
-                     "collisions": int(sum(t.collisions for t in trials))}
+                     "blocked_hops": int(sum(t.blocked_hops for t in trials))}
     return out
 
 

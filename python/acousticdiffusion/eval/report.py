@@ -37,7 +37,9 @@ def table5(t5: dict[str, Any], trials: int, duration_s: float) -> list[str]:
              "Same scenes, start poses and simulator seeds for every planner (`eval/closed_loop.py`); bearing error",
              "is each plan's end-point bearing to the caller from the plan's pose (a plan that does not move points",
              "where the robot faces); windowed = minimum within each 10.24 s window, averaged. Compute: the policy's",
-             "whole replan for AD, the search alone for A* / RRT* (their costmap build is reported in results.json).", "",
+             "whole replan for AD, the search alone for A* / RRT* (their costmap build is reported in results.json).",
+             "The policy sees no map (as in the paper; the expert it imitates avoided obstacles): the simulator refuses",
+             "any step into an obstacle and counts the refused 8 ms hops; the baselines plan on the costmap.", "",
              "| metric | AD (ours) | paper | A* (ours) | paper | RRT* (ours) | paper (RRT) |", "|---|---|---|---|---|---|---|"]
     for key, label, d in T5_ROWS:
         cells = []
@@ -45,7 +47,7 @@ def table5(t5: dict[str, Any], trials: int, duration_s: float) -> list[str]:
             cells += [f"{t5[p][key]:.{d}f}", f"{PAPER_T5[p][key]:.{d}f}"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines.append(f"| Start distance, mean (m) | {t5['acousticdiffusion']['start_distance_mean_m']:.2f} | | | | | |")
-    lines.append("| Collisions refused by the simulator | " + " | | ".join(str(t5[p]["collisions"]) for p in PLANNERS) + " | |")
+    lines.append("| Hops pressed against an obstacle (8 ms each) | " + " | | ".join(str(t5[p]["blocked_hops"]) for p in PLANNERS) + " | |")
     ad, a, r = (t5[p] for p in PLANNERS)
     better = ad["mean_error_deg"] < min(a["mean_error_deg"], r["mean_error_deg"]) and \
         ad["final_distance_mean_m"] < min(a["final_distance_mean_m"], r["final_distance_mean_m"])

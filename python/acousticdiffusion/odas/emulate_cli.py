@@ -61,8 +61,8 @@ def _simulate(args: argparse.Namespace, settings: EmulatorSettings) -> int:
         robot.close()
         if args.truth_out:
             atomic.write_json(args.truth_out, robot.truth())
-    log.warning("simulated %.1f s (%d hops, %d plans received, %d collisions) in %.2f s",
-                world.t, report.hops, len(robot.received), world.collisions, report.elapsed_s)
+    log.warning("simulated %.1f s (%d hops, %d plans received, %d hops blocked by obstacles) in %.2f s",
+                world.t, report.hops, len(robot.received), world.blocked_hops, report.elapsed_s)
     return 0
 
 

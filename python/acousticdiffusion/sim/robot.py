@@ -78,7 +78,7 @@ class SimulatedRobot:
         sc = self.world.scene
         return {"scene": {"index": sc.index, "seed": sc.seed, "sources": [dataclasses.asdict(s) for s in sc.sources],
                           "obstacles": [dataclasses.asdict(o) for o in sc.obstacles], "start": list(sc.start)},
-                "poses": self.poses, "plans": self.received, "collisions": self.world.collisions,
+                "poses": self.poses, "plans": self.received, "blocked_hops": self.world.blocked_hops,
                 "distance_m": self.world.distance_m, "track_source": {str(k): v for k, v in self.world.sim.track_source.items()}}
 
     def close(self) -> None:

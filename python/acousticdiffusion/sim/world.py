@@ -59,7 +59,7 @@ class ClosedLoopWorld:
         self.sim = OdasSim(cfg.sim, np.random.default_rng([scene.seed, 2]), first_timestamp=1)
         self.pose: tuple[float, float, float] = tuple(map(float, scene.start))  # type: ignore[assignment]
         self.hop = 0
-        self.collisions = 0
+        self.blocked_hops = 0
         self.distance_m = 0.0
         self._born: set[int] = set()
         self._pending: list[RecognitionObs] = []
@@ -79,7 +79,7 @@ class ClosedLoopWorld:
         x, y, yaw = self.pose
         nx, ny = x + v * math.cos(yaw) * self.hop_s, y + v * math.sin(yaw) * self.hop_s
         if self._blocked(nx, ny) and not self._blocked(x, y):
-            self.collisions += 1
+            self.blocked_hops += 1
             nx, ny = x, y
         self.distance_m += math.hypot(nx - x, ny - y)
         self.pose = (nx, ny, math.remainder(yaw + w * self.hop_s, 2 * math.pi))
