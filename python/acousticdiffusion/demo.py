@@ -180,6 +180,8 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
             r = math.hypot(s["x"] - last["pose"][0], s["y"] - last["pose"][1])
             axes[1].plot(r * math.cos(b), r * math.sin(b), "*", ms=14, color=colors.get(s["role"], "k"), mec="w")
         axes[1].plot(0, 0, "c^", ms=9)
+        axes[1].set_xlim(-e, e)
+        axes[1].set_ylim(-e, e)
         axes[1].set_title("attract belief at the last plan (robot frame)")
         axes[1].legend(fontsize=7)
     ax3 = axes[2]
