@@ -75,11 +75,16 @@ def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: 
         hops = library.activity[s.cls].shape[1]
         k = (s.offset_hops + np.arange(n)) % hops
         active = library.activity[s.cls][s.clip][k]
+        quiet = (th >= scene.duration_s - scene.caller_silent_s) if s.role == "caller" and scene.caller_silent_s > 0 else None
+        if quiet is not None:
+            active = active & ~quiet
         audio = None
         if with_audio:
             clip = library.audio[s.cls][s.clip]
             start = s.offset_hops * HOP
             audio = (np.resize(np.roll(clip, -start), n * HOP) * s.level).astype(np.float32)
+            if quiet is not None:
+                audio[np.repeat(quiet, HOP)] = 0.0
         sources.append(SimSource(az, el, active, s.level, detectability(params, s.cls), audio))
     stream = simulate(sources, params, rng, first_timestamp=scene.first_timestamp, n_hops=n)
     t0 = scene.first_timestamp * hop_s

@@ -57,6 +57,8 @@ class Scene:
     duration_s: float
     motion: str
     first_timestamp: int
+    caller_silent_s: float = 0.0
+    """The caller stops calling this long before the window tick (0: calls to the end)."""
 
     def by_role(self, role: str) -> list[SceneSource]:
         return [s for s in self.sources if s.role == role]
@@ -88,13 +90,21 @@ class SceneConfig:
     """P(expert, turn in place, wander, still) for the motion before the window."""
     level_db_sigma: float = 2.0
     first_timestamp_max: int = 200000
+    p_caller_silent_end: float = 0.2
+    """P(a train scene's caller stops calling before the window tick): the expert still goes to
+    where they were, so the policy learns to keep going after the voice (and its ODAS track) ends.
+    The val split always uses 0 (the paper's composition: callers calling)."""
+    silent_end_min_s: float = 1.0
+    silent_end_max_s: float = 4.0
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "scene") -> SceneConfig:
         return load(cls, path, section)
 
     def __post_init__(self) -> None:
-        for name in ("p_caller", "p_female", "p_competing"):
+        if not 0.0 < self.silent_end_min_s <= self.silent_end_max_s:
+            raise ValueError(f"SceneConfig.silent_end_min_s/max_s = {self.silent_end_min_s}/{self.silent_end_max_s}")
+        for name in ("p_caller", "p_female", "p_competing", "p_caller_silent_end"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"SceneConfig.{name} = {v!r}: must be in [0, 1]")
@@ -172,4 +182,9 @@ def sample_scene(cfg: SceneConfig, counts: dict[str, int], seed: int, index: int
                 break
     motion = MOTIONS[int(rng.choice(len(MOTIONS), p=np.asarray(cfg.motion_probs)))]
     first_ts = 1 + int(rng.integers(0, cfg.first_timestamp_max))
-    return Scene(index, seed, tuple(sources), tuple(obstacles), start, duration, motion, first_ts)
+    silent = 0.0
+    quiet = np.random.default_rng([seed, 9])  # its own stream: every other draw stays as it was
+    if recipe.caller is not None and quiet.random() < cfg.p_caller_silent_end:
+        silent = min(float(quiet.uniform(cfg.silent_end_min_s, cfg.silent_end_max_s)), duration - 2.5)
+        silent = silent if silent >= cfg.silent_end_min_s else 0.0  # at least 2.5 s of calling first
+    return Scene(index, seed, tuple(sources), tuple(obstacles), start, duration, motion, first_ts, silent)
