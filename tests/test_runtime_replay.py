@@ -15,7 +15,7 @@ from acousticdiffusion import cli
 from acousticdiffusion.odas.captures import default_captures_dir
 from acousticdiffusion.runtime.build import build_core, load_stage
 from acousticdiffusion.runtime.config import RuntimeConfig
-from acousticdiffusion.runtime.replay import caller_truth, capture_inputs, run_inputs
+from acousticdiffusion.runtime.replay import caller_truth, capture_inputs, run_inputs, tick_errors
 from acousticdiffusion.windows.observations import OdomObs
 
 CAPTURES = default_captures_dir()
@@ -36,21 +36,6 @@ def replay(name: str, odometry: list[OdomObs] | None = None):  # type: ignore[no
     return plans, caller_truth(folder, cfg.odas, odometry)
 
 
-def per_tick_errors(plans, truth, after_s: float = 3.0) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """At every 10 Hz tick after ``after_s``: the error of the path published last (holds excluded)."""
-    live = [p for p in plans if not p.hold]
-    out = []
-    for k in range(int(after_s * 10), int(live[-1].t * 10) + 1):
-        t = k / 10
-        cur = [p for p in live if p.t <= t + 1e-9]
-        if not cur:
-            continue
-        p = cur[-1]
-        h = p.heading
-        out.append(180.0 if h is None else abs(math.degrees(math.remainder(h - truth(t), 2 * math.pi))))
-    return np.asarray(out)
-
-
 SPEAKER_SHORT = ("caller_vs_speaker misses the 80 % bar (77 % with the shipped model): until the caller's "
                  "track is recognized (3.06-3.56 s) the robot heads for the other speaker, a valid target; after "
                  "everyone falls silent (9.9 s) and the tracks end, the policy stops. docs/runtime.md, issue 8 note.")
@@ -61,7 +46,7 @@ SPEAKER_SHORT = ("caller_vs_speaker misses the 80 % bar (77 % with the shipped m
                                   pytest.param("caller_vs_speaker", marks=pytest.mark.xfail(strict=True, reason=SPEAKER_SHORT))])
 def test_replay_heads_for_the_caller(name: str) -> None:
     plans, truth = replay(name)
-    err = per_tick_errors(plans, truth)
+    err = tick_errors(plans, truth)
     assert err.size >= 80
     assert np.mean(err <= 30.0) >= 0.80, f"{name}: within 30 deg in {np.mean(err <= 30):.0%} of ticks; errors {np.round(err[::5])}"
 
@@ -71,7 +56,7 @@ def test_replay_with_a_competing_speaker_prefers_the_caller_once_recognized() ->
     """Where the 80 % bar is missed, what does hold: from 3.6 s (the caller recognized as distressed)
     until the voices stop, the path points at the caller in at least 85 % of ticks, never at the speaker."""
     plans, truth = replay("caller_vs_speaker")
-    err = per_tick_errors(plans, truth, after_s=3.6)
+    err = tick_errors(plans, truth, after_s=3.6)
     during = err[: int((9.9 - 3.6) * 10)]
     assert np.mean(during <= 30.0) >= 0.85, np.round(during[::5])
     speaker = math.remainder(math.radians(-100.0) + math.pi, 2 * math.pi)  # array-frame -100 deg, robot frame
@@ -82,7 +67,7 @@ def test_replay_with_a_competing_speaker_prefers_the_caller_once_recognized() ->
 @needs_captures
 def test_replay_follows_a_caller_while_the_robot_turns() -> None:
     plans, truth = replay("rotating_caller", turning_odometry())
-    err = per_tick_errors(plans, truth)
+    err = tick_errors(plans, truth)
     assert np.mean(err <= 30.0) >= 0.80, np.round(err[::5])
     # the caller sweeps 180 deg through the robot frame; the published heading sweeps with it
     heads = [(p.t, p.heading) for p in plans if not p.hold and p.heading is not None and p.t > 3.0]
@@ -95,7 +80,7 @@ def test_replay_follows_a_caller_while_the_robot_turns() -> None:
 def test_replay_command_writes_plans_plot_and_summary(tmp_path: Path) -> None:
     assert cli.main(["replay", "caller_vs_phone", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["plans"] >= 15 and s["scored_plans"] >= 10 and 0.0 <= s["within_30deg"] <= 1.0
+    assert s["plans"] >= 15 and s["scored_ticks"] >= 80 and 0.0 <= s["within_30deg"] <= 1.0
     lines = (tmp_path / "plans.jsonl").read_text().splitlines()
     assert len(lines) == s["plans"] and json.loads(lines[-1])["type"] in ("path", "hold")
     assert (tmp_path / "replay.png").read_bytes()[:4] == b"\x89PNG"

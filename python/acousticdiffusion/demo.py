@@ -104,12 +104,13 @@ def _bearing_to(pose: list[float], x: float, y: float) -> float:
 
 def report(out: Path, run_dir: Path) -> dict[str, Any]:
     from acousticdiffusion.runtime.replay_cli import replay_run_log
+    from acousticdiffusion.runtime.runlog import read_plans
 
     truth = json.loads((out / "truth.json").read_text())
     latency = json.loads((run_dir / "latency.json").read_text())
     rep = replay_run_log(run_dir, out / "replay")
     callers = [s for s in truth["scene"]["sources"] if s["role"] == "caller"]
-    plans = [p for p in (json.loads(line) for line in (run_dir / "plans.jsonl").read_text().splitlines())]
+    plans = read_plans(run_dir)
     poses = np.asarray(truth["poses"], dtype=np.float64)  # (t, x, y, yaw)
     rows = []
     for p in plans:
@@ -143,6 +144,8 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from acousticdiffusion.sim.follower import to_odom
+
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), gridspec_kw={"width_ratios": [1.2, 1, 1.1]})
     ax = axes[0]
     for o in truth["scene"]["obstacles"]:
@@ -154,10 +157,8 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
     ax.plot(poses[0, 1], poses[0, 2], "b^", ms=10, label="start")
     for p in plans[:: max(1, len(plans) // 8)]:
         if p["type"] == "path":
-            x, y, yaw = p["pose"]
-            q = np.asarray(p["path"])
-            c, s_ = math.cos(yaw), math.sin(yaw)
-            ax.plot(x + c * q[:, 0] - s_ * q[:, 1], y + s_ * q[:, 0] + c * q[:, 1], "-", color="tab:cyan", alpha=0.6, lw=1)
+            q = to_odom(tuple(p["pose"]), p["path"])
+            ax.plot(q[:, 0], q[:, 1], "-", color="tab:cyan", alpha=0.6, lw=1)
     xs = [s["x"] for s in truth["scene"]["sources"]] + poses[:, 1].tolist()
     ys = [s["y"] for s in truth["scene"]["sources"]] + poses[:, 2].tolist()
     pad = 1.0

@@ -9,6 +9,7 @@ field role readout; ODAS removal covers the DoA tokens, every BEV map and every 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -22,11 +23,18 @@ ROLE_FEATURES = [L.DOA_FEATURE_NAMES.index(n) for n in ("attract", "speech_logit
 ROLE_MAPS = (ATTRACT, 3 + ATTRACT)  # normalized log-odds channel and ray-map channel of the attract role
 
 
-def prior_readout(cfg: WindowConfig | None = None) -> np.ndarray:
-    """The (3, 10) readout of a field that has seen nothing."""
-    f = (cfg or WindowConfig()).field_config().build()
+@functools.lru_cache(maxsize=1)
+def _prior_readout() -> np.ndarray:
+    f = WindowConfig().field_config().build()
     f.render()
-    return np.asarray(f.readout_array(), dtype=np.float32)
+    a = np.asarray(f.readout_array(), dtype=np.float32)
+    a.flags.writeable = False
+    return a
+
+
+def prior_readout() -> np.ndarray:
+    """The (3, 10) readout of a (default window) field that has seen nothing."""
+    return _prior_readout()
 
 
 def _copy(w: Arrays) -> Arrays:
@@ -57,8 +65,7 @@ def no_odas(w: Arrays, mode: str) -> Arrays:
 
 
 def past_motion_only(w: Arrays, mode: str) -> Arrays:
-    o = no_odas(no_speech(w, mode), mode)
-    return o
+    return no_odas(no_speech(w, mode), mode)
 
 
 def component(name: str) -> Callable[[Arrays], Arrays]:

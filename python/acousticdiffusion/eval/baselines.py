@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acousticdiffusion import _core
+from acousticdiffusion.expert.potential import to_robot_frame
 from acousticdiffusion.runtime.planner import PlannerResult
 from acousticdiffusion.scenes.scene import Obstacle
 from acousticdiffusion.windows.builder import WindowInputs
@@ -31,12 +32,9 @@ def robot_costmap(pose: tuple[float, float, float], obstacles: Sequence[Obstacle
     n = int(round(size_m / resolution))
     c = (np.arange(n) + 0.5) * resolution - size_m / 2
     gx, gy = np.meshgrid(c, c)
-    x, y, yaw = pose
-    cs, sn = math.cos(yaw), math.sin(yaw)
     grid = np.zeros((n, n), dtype=np.uint8)
     for o in obstacles:
-        dx, dy = o.x - x, o.y - y
-        ox, oy = cs * dx + sn * dy, -sn * dx + cs * dy
+        ox, oy = to_robot_frame(pose, np.array([o.x, o.y]))
         grid[np.hypot(gx - ox, gy - oy) <= o.radius + inflation_m] = LETHAL
     grid[np.hypot(gx, gy) <= 1.5 * resolution] = 0  # the robot's own cells: it is where it is
     return grid

@@ -3,7 +3,6 @@ time and error histograms per planner (matplotlib, the ``viz`` extra)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from acousticdiffusion import atomic
 from acousticdiffusion.eval.closed_loop import TrialResult
 from acousticdiffusion.scenes.scene import Scene
+from acousticdiffusion.sim.follower import to_odom
 from acousticdiffusion.windows import layout as L
 
 COLORS = {"acousticdiffusion": "tab:blue", "astar": "tab:orange", "rrtstar": "tab:green"}
@@ -37,9 +37,8 @@ def trajectories(path: Path, scenes: list[Scene], results: dict[str, list[TrialR
         if ad is not None and ad.last_bev is not None and ad.last_pose is not None:
             c = (np.arange(L.BEV_SIZE) + 0.5 - L.BEV_SIZE / 2) * L.BEV_RESOLUTION
             gx, gy = np.meshgrid(c, c)
-            x, y, yaw = ad.last_pose
-            wx = x + math.cos(yaw) * gx - math.sin(yaw) * gy
-            wy = y + math.sin(yaw) * gx + math.cos(yaw) * gy
+            w = to_odom(ad.last_pose, np.stack([gx.ravel(), gy.ravel()], axis=1))
+            wx, wy = w[:, 0].reshape(gx.shape), w[:, 1].reshape(gx.shape)
             ax.pcolormesh(wx, wy, ad.last_bev[1], cmap="magma", vmin=-1.0, vmax=0.0, shading="nearest", edgecolors="none", linewidth=0, antialiased=False, rasterized=True)
         for o in sc.obstacles:
             ax.add_patch(plt.Circle((o.x, o.y), o.radius, color="0.55"))

@@ -33,10 +33,14 @@ class TrackContinuity:
         self.within_rad = within_rad
         self.keep_s = keep_s
         self.hop_s = hop_s
+        self.inherited = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track (after an ODAS restart its ids mean other sources)."""
         self._alive: dict[int, float] = {}  # live track -> last odom-frame bearing
         self._latest: dict[int, RecognitionObs] = {}
         self._ended: list[_Ended] = []
-        self.inherited = 0
 
     @property
     def enabled(self) -> bool:

@@ -23,9 +23,9 @@ import numpy.typing as npt
 
 from acousticdiffusion.field import ATTRACT
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.policy.align import path_heading
 from acousticdiffusion.runtime.continuity import TrackContinuity
 from acousticdiffusion.runtime.planner import Planner
-from acousticdiffusion.windows.assembler import RecognitionStore
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
 from acousticdiffusion.windows.observations import (
     OdomObs,
@@ -86,10 +86,7 @@ class Plan:
     @property
     def heading(self) -> float | None:
         """Bearing of the path's end point (robot frame), None for a hold or a path that barely moves."""
-        if self.path.shape[0] == 0:
-            return None
-        x, y = float(self.path[-1, 0]), float(self.path[-1, 1])
-        return math.atan2(y, x) if math.hypot(x, y) >= 0.05 else None
+        return path_heading(self.path) if self.path.shape[0] else None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -142,9 +139,8 @@ class RuntimeCore:
         elif isinstance(obs, Health):
             return self._health(obs)
         elif isinstance(obs, TrackReset):
-            self.online.assembler.recs = RecognitionStore()
-            c = self.continuity
-            self.continuity = TrackContinuity(c.within_rad, c.keep_s, c.hop_s)
+            self.online.assembler.forget_recognitions()
+            self.continuity.reset()
             return []
         else:
             raise TypeError(f"not a runtime input: {type(obs).__name__}")

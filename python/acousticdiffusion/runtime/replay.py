@@ -129,22 +129,21 @@ def caller_truth(folder: str | Path, odas: OdasConfig, odometry: Sequence[OdomOb
     return real_bearing
 
 
-def heading_errors(plans: Sequence[Plan], truth: BearingFn, after_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """(times, |heading - caller bearing| in degrees) of the non-hold plans at or after ``after_s``
-    from the first plan; a path that barely moves counts as 180 deg (it points nowhere)."""
-    good = [p for p in plans if not p.hold and p.t is not None]
-    if not good:
-        return np.zeros(0), np.zeros(0)
-    t0 = good[0].t
-    ts, errs = [], []
-    for p in good:
-        assert p.t is not None and t0 is not None
-        if p.t - t0 < after_s - 1e-9:
+def tick_errors(plans: Sequence[Plan], truth: BearingFn, after_s: float = 3.0) -> np.ndarray:
+    """At every 10 Hz tick from ``after_s`` (ODAS time) to the last plan: |heading - caller bearing|
+    in degrees of the path published last (holds excluded); a path that barely moves counts as
+    180 deg (it points nowhere). The score of the capture replays (docs/runtime.md)."""
+    live = [p for p in plans if not p.hold and p.t is not None]
+    if not live:
+        return np.zeros(0)
+    times = np.array([p.t for p in live])
+    out = []
+    for k in range(int(round(after_s * 10)), int(live[-1].t * 10 + 1e-9) + 1):
+        t = k / 10
+        i = int(np.searchsorted(times, t + 1e-9)) - 1
+        b = truth(t)
+        if i < 0 or b is None:
             continue
-        b = truth(p.t)
-        if b is None:
-            continue
-        h = p.heading
-        ts.append(p.t)
-        errs.append(180.0 if h is None else abs(math.degrees(math.remainder(h - b, 2 * math.pi))))
-    return np.asarray(ts), np.asarray(errs)
+        h = live[i].heading
+        out.append(180.0 if h is None else abs(math.degrees(math.remainder(h - b, 2 * math.pi))))
+    return np.asarray(out)

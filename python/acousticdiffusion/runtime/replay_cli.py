@@ -87,7 +87,7 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
         caller_truth,
         capture_inputs,
         capture_odometry,
-        heading_errors,
+        tick_errors,
         read_odometry,
         run_inputs,
     )
@@ -103,9 +103,9 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
     summary: dict = {"capture": str(folder), "plans": len(plans), "wall_s": wall,
                      "odometry": str(odometry) if odometry else ("truth.json" if odo else "standing still")}
     if truth is not None:
-        _, err = heading_errors(plans, truth, after_s)
+        err = tick_errors(plans, truth, after_s)
         if err.size:
-            summary.update({"scored_after_s": after_s, "scored_plans": int(err.size),
+            summary.update({"scored_after_s": after_s, "scored_ticks": int(err.size),
                             "within_30deg": float(np.mean(err <= 30.0)), "median_error_deg": float(np.median(err)),
                             "mean_error_deg": float(np.mean(err))})
     _write_plans(out, plans)

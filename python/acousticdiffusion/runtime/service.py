@@ -94,6 +94,7 @@ class RuntimeService:
         self.odometry: _Odometry = self._ros if cfg.odometry.transport == "ros2" else OdometryFeed(cfg.odometry)  # type: ignore[assignment]
         self.publisher: _Publisher = self._ros if cfg.publish.transport == "ros2" else PathPublisher(cfg.publish)  # type: ignore[assignment]
         self.link = OdasLink(cfg.odas_listener, cfg.odas)
+        self._json_streams = [s for s in ("ssl", "sst") if self.link.ports().get(s) is not None]
         self.worker = RecognitionWorker(self.stage)
         self.runlog: RunLog | None = None
         if run_dir is None and cfg.runtime.log_dir:
@@ -197,7 +198,7 @@ class RuntimeService:
     def _check_health(self, wall: float) -> None:
         rt = self.cfg.runtime
         reason = ""
-        json_streams = [s for s in ("ssl", "sst") if self.link.ports().get(s) is not None]
+        json_streams = self._json_streams
         if self._last_odas is None:
             reason = "waiting for ODAS"
         elif any(s in self._down for s in json_streams):

@@ -312,13 +312,11 @@ class OdasSim:
 def simulate(sources: list[SimSource], params: SimParams, rng: np.random.Generator, first_timestamp: int = 1,
              n_hops: int | None = None) -> SimStream:
     """Simulate ODAS over ``n_hops`` hops (default: the sources' length) in one chunk."""
-    n = n_hops if n_hops is not None else (sources[0].az.shape[0] if sources else 0)
-    for i, s in enumerate(sources):
-        if s.az.shape != (n,) or s.el.shape != (n,) or s.active.shape != (n,):
-            raise ValueError(f"source {i}: az/el/active must have shape ({n},), got {s.az.shape}, {s.el.shape}, {s.active.shape}")
     sim = OdasSim(params, rng, first_timestamp)
     if not sources:
-        return sim._chunk([], n)
+        return sim._chunk([], n_hops or 0)
+    if n_hops is not None and sources[0].az.shape != (n_hops,):
+        raise ValueError(f"source 0: az/el/active must have shape ({n_hops},), got {sources[0].az.shape}")
     return sim.step(sources)
 
 

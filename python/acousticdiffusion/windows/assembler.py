@@ -168,6 +168,10 @@ class OnlineAssembler:
     def push_recognition(self, r: RecognitionObs) -> None:
         self.recs.push(r)
 
+    def forget_recognitions(self) -> None:
+        """Drop every recognition (the track ids they belong to are no longer valid)."""
+        self.recs = RecognitionStore()
+
     def _seen(self, stream: str, k: int) -> list[TickObs]:
         prev = self._last_k[stream]
         if prev is not None and k < prev:
