@@ -3,6 +3,7 @@ odometry parsing, the ROS 2 adapter's conversions, the path follower and the clo
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import types
@@ -103,6 +104,29 @@ def test_run_log_inputs_round_trip_exactly(tmp_path: Path) -> None:
                 assert va == vb, f
 
 
+def test_run_log_never_appends_to_an_earlier_run(tmp_path: Path) -> None:
+    log = RunLog(tmp_path / "run", {"format": "test"}, record_audio=False)
+    log.input(_inputs()[0])
+    log.close()
+    before = (tmp_path / "run" / "inputs.jsonl").read_bytes()
+    with pytest.raises(FileExistsError, match="already holds a run"):
+        RunLog(tmp_path / "run", {"format": "other"}, record_audio=False)
+    assert (tmp_path / "run" / "inputs.jsonl").read_bytes() == before  # the old run is untouched
+    assert '"test"' in (tmp_path / "run" / "meta.json").read_text()
+
+
+def test_demo_keeps_the_previous_run_log_one_generation_back(tmp_path: Path) -> None:
+    from acousticdiffusion.demo import fresh_run_dir
+
+    assert fresh_run_dir(tmp_path) == tmp_path / "run" and not (tmp_path / "run").exists()
+    for gen in ("first", "second"):
+        run = fresh_run_dir(tmp_path)
+        run.mkdir()
+        (run / "inputs.jsonl").write_text(gen)
+    fresh_run_dir(tmp_path)
+    assert not (tmp_path / "run").exists() and (tmp_path / "run.previous" / "inputs.jsonl").read_text() == "second"
+
+
 def test_run_log_skips_a_torn_last_line_and_rejects_unknown_types(tmp_path: Path) -> None:
     log = RunLog(tmp_path, {}, record_audio=False)
     log.input(_inputs()[2])
@@ -194,9 +218,45 @@ def test_core_plans_are_deterministic_in_the_seed_and_sequence() -> None:
     assert [p.path.tobytes() for p in a] != [p.path.tobytes() for p in c]
 
 
+def _feed_two(core: RuntimeCore, recs: dict[int, RecognitionObs], t_end: float) -> list:
+    """Tracks 4 (0.5 rad) and 5 (-1.0 rad) both active; ``recs[ts]`` is pushed before hop ``ts``."""
+    plans = []
+    for ts in range(1, int(t_end / HOP_S) + 1):
+        if ts in recs:
+            core.push(recs[ts])
+        t = ts * HOP_S
+        plans += core.push(OdomObs(t, 0.0, 0.0, 0.0))
+        plans += core.push(SslObs(ts, np.array([0.5]), np.array([0.1]), np.array([0.6]), np.array([True])))
+        plans += core.push(SstObs(ts, np.array([4, 5]), np.array([0.5, -1.0]), np.array([0.1, 0.1]),
+                                  np.array([0.9, 0.9]), np.array([True, True])))
+    return plans
+
+
+@pytest.mark.parametrize("early", [True, False])
+def test_core_replans_early_when_the_preferred_track_changes(early: bool) -> None:
+    lat = np.zeros(128, np.float32)
+    calm, caller = RecognitionObs(0.0, 4, 5.0, 0.1, lat), RecognitionObs(0.0, 5, 5.0, 0.95, lat)
+    switch = int(0.45 / HOP_S)
+    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=1.0,
+                       min_replan_s=0.3 if early else None)
+    plans = _feed_two(core, {1: calm, switch: dataclasses.replace(caller, t=switch * HOP_S)}, 2.5)
+    t = np.array([p.t for p in plans])
+    pref = [p.preferred_track for p in plans]
+    assert pref[0] == 4 and pref[-1] == 5
+    if early:
+        # the caller's recognition lands at 0.45 s: a plan for it at the first tick 0.3 s after the last
+        # plan instead of a full period later, then the period again (the preferred track stays 5)
+        assert pref[:2] == [4, 5] and 0.3 - 1e-9 <= t[1] - t[0] < 1.0 and t[1] >= switch * HOP_S
+        assert np.allclose(np.diff(t[1:]), 1.0)
+    else:
+        assert np.allclose(np.diff(t), 1.0)
+
+
 def test_core_rejects_bad_settings_and_inputs() -> None:
     with pytest.raises(ValueError, match="replan_period_s"):
         RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.0)
+    with pytest.raises(ValueError, match="min_replan_s"):
+        RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.5, min_replan_s=0.6)
     core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6)
     with pytest.raises(TypeError, match="not a runtime input: str"):
         core.push("ssl")  # type: ignore[arg-type]

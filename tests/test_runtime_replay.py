@@ -36,14 +36,8 @@ def replay(name: str, odometry: list[OdomObs] | None = None):  # type: ignore[no
     return plans, caller_truth(folder, cfg.odas, odometry)
 
 
-SPEAKER_SHORT = ("caller_vs_speaker misses the 80 % bar (77 % with the shipped model): until the caller's "
-                 "track is recognized (3.06-3.56 s) the robot heads for the other speaker, a valid target; after "
-                 "everyone falls silent (9.9 s) and the tracks end, the policy stops. docs/runtime.md, issue 8 note.")
-
-
 @needs_captures
-@pytest.mark.parametrize("name", ["caller_only", "caller_vs_phone",
-                                  pytest.param("caller_vs_speaker", marks=pytest.mark.xfail(strict=True, reason=SPEAKER_SHORT))])
+@pytest.mark.parametrize("name", ["caller_only", "caller_vs_phone", "caller_vs_speaker"])
 def test_replay_heads_for_the_caller(name: str) -> None:
     plans, truth = replay(name)
     err = tick_errors(plans, truth)
@@ -53,8 +47,8 @@ def test_replay_heads_for_the_caller(name: str) -> None:
 
 @needs_captures
 def test_replay_with_a_competing_speaker_prefers_the_caller_once_recognized() -> None:
-    """Where the 80 % bar is missed, what does hold: from 3.6 s (the caller recognized as distressed)
-    until the voices stop, the path points at the caller in at least 85 % of ticks, never at the speaker."""
+    """From 3.6 s (the caller recognized as distressed) until the voices stop, the path points at the
+    caller in at least 85 % of ticks and never at the calm speaker."""
     plans, truth = replay("caller_vs_speaker")
     err = tick_errors(plans, truth, after_s=3.6)
     during = err[: int((9.9 - 3.6) * 10)]
@@ -84,6 +78,33 @@ def test_replay_command_writes_plans_plot_and_summary(tmp_path: Path) -> None:
     lines = (tmp_path / "plans.jsonl").read_text().splitlines()
     assert len(lines) == s["plans"] and json.loads(lines[-1])["type"] in ("path", "hold")
     assert (tmp_path / "replay.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@needs_captures
+def test_replay_scores_each_sampling_seed(tmp_path: Path) -> None:
+    assert cli.main(["replay", "caller_vs_phone", "--out", str(tmp_path), "--seeds", "0-1"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    per = s["seeds"]["per_seed"]
+    assert [p["seed"] for p in per] == [0, 1]
+    assert per[0]["within_30deg"] == s["within_30deg"]  # the configured seed is 0: the same replay
+    assert s["seeds"]["within_30deg_min"] == min(p["within_30deg"] for p in per)
+
+
+@pytest.mark.parametrize("text, seeds", [("0-3", [0, 1, 2, 3]), ("0,5", [0, 5]), ("7", [7])])
+def test_seed_lists_parse(text: str, seeds: list[int]) -> None:
+    from acousticdiffusion.runtime.replay_cli import _seed_list
+
+    assert _seed_list(text) == seeds
+
+
+@pytest.mark.parametrize("text", ["a-b", "3-1", "", "-1"])
+def test_bad_seed_lists_are_clear_errors(text: str) -> None:
+    import argparse
+
+    from acousticdiffusion.runtime.replay_cli import _seed_list
+
+    with pytest.raises(argparse.ArgumentTypeError, match="--seeds"):
+        _seed_list(text)
 
 
 def test_replay_of_a_missing_folder_is_a_clear_error(tmp_path: Path, caplog) -> None:  # type: ignore[no-untyped-def]

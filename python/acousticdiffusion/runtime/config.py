@@ -37,6 +37,10 @@ class LoopConfig:
     recognizer_threads: int = 1
     replan_period_s: float = 0.65
     """The paper requests replanning at about 1.5 Hz."""
+    replan_on_new_target: bool = True
+    """Replan at the next tick (not waiting for the period) when the preferred ATTRACT track changes to
+    another track, e.g. when a caller is first recognized as distressed; at most every ``min_replan_s``."""
+    min_replan_s: float = 0.3
     recognizer_hop_s: float = 0.5
     """Each active track is recognized every this many seconds of its audio, off the tick thread."""
     align: bool = True
@@ -60,7 +64,8 @@ class LoopConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"[runtime] `{name}` = {v!r}: must be a finite number >= 0")
-        _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "recognizer_hop_s",
+        _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
+                  "recognizer_hop_s",
                   "odom_stale_s", "odas_stale_s", "status_every_s")
 
 

@@ -2,8 +2,9 @@
 
 ``RuntimeCore.push(obs)`` takes one input (``SslObs``, ``SstObs``, ``OdomObs``, ``RecognitionObs``,
 ``Health`` or ``TrackReset``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
-track per tick) and, when the newest tick is at least ``replan_period_s`` after the last plan, builds
-the window, asks the planner for a path and returns the ``Plan``. ``Health(ok=False)`` returns a hold
+track per tick) and, when the newest tick is at least ``replan_period_s`` after the last plan (or
+``min_replan_s`` after it when the preferred ATTRACT track has changed to another one), builds the
+window, asks the planner for a path and returns the ``Plan``. ``Health(ok=False)`` returns a hold
 (zero-length path, with the reason) at once and suppresses planning until ``Health(ok=True)``.
 
 Nothing here reads a clock to decide anything (wall time is only measured for the latency report), so
@@ -107,9 +108,13 @@ def field_estimate(window: WindowInputs) -> FieldEstimate:
 class RuntimeCore:
     def __init__(self, planner: Planner, windows: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float,
                  replan_period_s: float = 0.65, seed: int = 0, inherit_within_deg: float = 20.0,
-                 inherit_for_s: float = 3.0) -> None:
+                 inherit_for_s: float = 3.0, min_replan_s: float | None = None) -> None:
         if not (math.isfinite(replan_period_s) and replan_period_s > 0):
             raise ValueError(f"replan_period_s must be > 0, got {replan_period_s}")
+        if min_replan_s is not None and not (math.isfinite(min_replan_s) and 0 < min_replan_s <= replan_period_s):
+            raise ValueError(f"min_replan_s must be in (0, replan_period_s = {replan_period_s}], got {min_replan_s}")
+        self.min_replan_s = min_replan_s
+        self._last_preferred: int | None = None
         self.planner = planner
         self.online = OnlineWindows(windows, odas, speech_threshold, beta)
         self.replan_period_s = replan_period_s
@@ -162,6 +167,14 @@ class RuntimeCore:
         self.seq += 1
         return [plan]
 
+    def _period(self) -> float:
+        """The replanning period for the newest tick: shortened to ``min_replan_s`` when the preferred
+        track is a different one than at the last plan."""
+        pref = self.online.builder.preferred_track
+        if self.min_replan_s is not None and pref is not None and pref != self._last_preferred:
+            return self.min_replan_s
+        return self.replan_period_s
+
     def _maybe_plan(self) -> list[Plan]:
         applied = self.online.ticks_applied
         if applied == self._applied_before:
@@ -171,7 +184,7 @@ class RuntimeCore:
             return []
         t = self.online.builder.tick_time
         assert t is not None
-        if self._last_plan_t is not None and t < self._last_plan_t + self.replan_period_s - 1e-9:
+        if self._last_plan_t is not None and t < self._last_plan_t + self._period() - 1e-9:
             return []
         t0 = time.perf_counter()
         w = self.online.window()
@@ -181,6 +194,7 @@ class RuntimeCore:
                   "plan": (time.perf_counter() - t1) * 1e3}
         self.last_window = w
         self._last_plan_t = t
+        self._last_preferred = w.preferred_track
         plan = Plan(self.seq, w.k, w.t, w.pose, res.path, False, "", self.planner.name, w.preferred_track,
                     field_estimate(w), res.source, res.aligned_rad, stages)
         self.seq += 1

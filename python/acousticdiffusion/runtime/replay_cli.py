@@ -25,6 +25,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="odometry JSON lines {t, x, y, yaw} on the capture's time base (default: standing still)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/replay/<name>)")
     parser.add_argument("--after", type=float, default=3.0, help="score headings from this many seconds on (default 3)")
+    parser.add_argument("--seeds", type=_seed_list, default=None,
+                        help="captures: also replay with these sampling seeds (e.g. 0-3 or 0,5) and report the score of each")
+
+
+def _seed_list(text: str) -> list[int]:
+    """'0-3' -> [0, 1, 2, 3]; '0,5' -> [0, 5]."""
+    try:
+        if "-" in text:
+            lo, hi = (int(v) for v in text.split("-", 1))
+            seeds = list(range(lo, hi + 1))
+        else:
+            seeds = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seeds {text!r}: expected a range like 0-3 or a list like 0,5") from None
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"--seeds {text!r}: expected at least one seed >= 0")
+    return seeds
 
 
 def _config_of_run(folder: Path):  # type: ignore[no-untyped-def]
@@ -77,7 +94,10 @@ def _write_plans(out: Path, plans) -> None:  # type: ignore[no-untyped-def]
     atomic.write_text(out / "plans.jsonl", "".join(json.dumps(p.to_json()) + "\n" for p in plans))
 
 
-def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path | None, after_s: float) -> dict:
+def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path | None, after_s: float,
+                   seeds: list[int] | None = None) -> dict:
+    import dataclasses
+
     import numpy as np
 
     from acousticdiffusion.runtime.build import build_core, load_stage
@@ -108,6 +128,16 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
             summary.update({"scored_after_s": after_s, "scored_ticks": int(err.size),
                             "within_30deg": float(np.mean(err <= 30.0)), "median_error_deg": float(np.median(err)),
                             "mean_error_deg": float(np.mean(err))})
+        if seeds:
+            inputs = list(capture_inputs(folder, cfg.odas, stage, odo))
+            per_seed = []
+            for seed in seeds:
+                c = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, seed=seed))
+                e = tick_errors(run_inputs(build_core(c, stage), inputs), truth, after_s)
+                per_seed.append({"seed": seed, "within_30deg": float(np.mean(e <= 30.0)) if e.size else None})
+            scores = [s["within_30deg"] for s in per_seed if s["within_30deg"] is not None]
+            summary["seeds"] = {"per_seed": per_seed, "within_30deg_mean": float(np.mean(scores)) if scores else None,
+                                "within_30deg_min": float(np.min(scores)) if scores else None}
     _write_plans(out, plans)
     bev = core.last_window.arrays["bev"] if core.last_window is not None else None
     summary["plot"] = str(plot_replay(plans, bev, truth, out / "replay.png", title=f"replay: {folder.name}"))
@@ -127,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             folder = resolve_capture(args.path)
             out = args.out or Path("runs/replay") / folder.name
-            summary = replay_capture(folder, out, args.config, args.odometry, args.after)
+            summary = replay_capture(folder, out, args.config, args.odometry, args.after, args.seeds)
     except (FileNotFoundError, ValueError) as exc:
         log.error("%s", exc)
         return 2

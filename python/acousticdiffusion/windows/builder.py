@@ -106,6 +106,11 @@ class WindowBuilder:
         """ODAS time of the newest applied tick (None before the first)."""
         return self._t if self._k is not None else None
 
+    @property
+    def preferred_track(self) -> int | None:
+        """The ATTRACT track ranked first at the newest applied tick (None when no track attracts)."""
+        return self._preferred
+
     def apply(self, tick: TickObs) -> None:
         if tick.pose is None:
             raise ValueError(f"tick {tick.k}: no odometry at or before t = {tick.t:.3f} s")
