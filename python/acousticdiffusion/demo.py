@@ -17,6 +17,7 @@ import logging
 import math
 import os
 import signal
+import shutil
 import socket
 import subprocess
 import sys
@@ -65,13 +66,25 @@ def _cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "acousticdiffusion.cli", *args]
 
 
+def fresh_run_dir(out: Path) -> Path:
+    """``out/run`` for a new run log; the last demo's run moves to ``out/run.previous`` (a run log is
+    never appended to, and only the generation before that is dropped)."""
+    run_dir = out / "run"
+    if run_dir.exists():
+        previous = out / "run.previous"
+        if previous.exists():
+            shutil.rmtree(previous)
+        run_dir.rename(previous)
+    return run_dir
+
+
 def run_demo(args: argparse.Namespace) -> dict[str, Any]:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     tcp = free_ports(4)
     udp = free_ports(2, socket.SOCK_DGRAM)
     cfg_path = runtime_config(out, tcp, udp, args.policy)
-    run_dir = out / "run"
+    run_dir = fresh_run_dir(out)
     env = dict(os.environ)
     rt_log = (out / "runtime.log").open("w")
     runtime = subprocess.Popen(_cmd("run", "--config", str(cfg_path), "--run-dir", str(run_dir)), stdout=rt_log,

@@ -67,6 +67,9 @@ def decode_input(d: dict[str, Any]) -> Input:
 class RunLog:
     def __init__(self, folder: str | Path, meta: dict[str, Any], record_audio: bool = True, flush_s: float = 0.5) -> None:
         self.folder = Path(folder)
+        if any((self.folder / f).exists() for f in (INPUTS, PLANS, AUDIO)):
+            raise FileExistsError(f"run log folder {self.folder} already holds a run; give another folder "
+                                  "(the old run is kept: mixing two runs would make neither replayable)")
         self.folder.mkdir(parents=True, exist_ok=True)
         atomic.write_json(self.folder / META, meta)
         self._inputs: TextIO = (self.folder / INPUTS).open("a", encoding="utf-8")

@@ -98,7 +98,11 @@ class RuntimeService:
         self.worker = RecognitionWorker(self.stage)
         self.runlog: RunLog | None = None
         if run_dir is None and cfg.runtime.log_dir:
-            run_dir = Path(cfg.runtime.log_dir) / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+            stamp = Path(cfg.runtime.log_dir) / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+            run_dir, n = stamp, 1
+            while run_dir.exists():  # two runs within one second get their own folders
+                n += 1
+                run_dir = stamp.with_name(f"{stamp.name}-{n}")
         if run_dir is not None:
             self.runlog = RunLog(run_dir, self._meta(), record_audio=record_audio)
             log.info("run log: %s", run_dir)
