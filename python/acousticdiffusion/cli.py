@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("acousticdiffusion.policy.train_cli", "train the diffusion policy on a synthesized dataset (resumable)"),
     "export": ("acousticdiffusion.policy.export_cli", "export a trained policy to ONNX for the torch-free runtime"),
     "evaluate-policy": ("acousticdiffusion.policy.evaluate_cli", "offline Tables II and III of exported policies on a val split"),
+    "diagnose-policy": ("acousticdiffusion.policy.diagnose_cli", "where a policy's end-point bearing error comes from"),
     "eval": ("acousticdiffusion.eval.cli", "regenerate the paper's tables II-V (offline and closed loop) and plots"),
     "run": ("acousticdiffusion.runtime.run_cli", "the robot runtime: ODAS + odometry in, a path out every replanning cycle"),
     "replay": ("acousticdiffusion.runtime.replay_cli", "run the runtime loop offline over an ODAS capture or a recorded run"),
