@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import pytest
+from acousticdiffusion import cli
 from acousticdiffusion.odas.captures import default_captures_dir
 from acousticdiffusion.odas.emulate import EmulatorSettings
 from acousticdiffusion.runtime.config import LoopConfig, RuntimeConfig
@@ -73,3 +74,5 @@ def test_run_log_replays_bit_for_bit(session, tmp_path: Path) -> None:  # type: 
     recorded = [json.loads(line) for line in (run_dir / "plans.jsonl").read_text().splitlines()]
     assert lat["stages"]["tick"]["count"] > 100
     assert lat["stages"]["denoiser"]["count"] == sum(p["type"] == "path" for p in recorded)
+    # seeds are a capture option: a run log replays with the seed it ran with
+    assert cli.main(["replay", str(run_dir), "--seeds", "0-1", "--out", str(tmp_path / "seeds")]) == 2

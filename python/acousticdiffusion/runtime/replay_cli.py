@@ -152,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
     p = Path(args.path)
     try:
         if is_run_log(p):
+            if args.seeds:
+                raise ValueError(f"--seeds applies to captures; {p} is a run log, which replays with its own seed")
             out = args.out or p / "replay"
             summary = replay_run_log(p, out)
         else:
