@@ -28,7 +28,7 @@ def test_shipped_policy_matches_the_layout_and_recognizer(tmp_path: Path, name: 
     paths = sample_split(pol, pol.cfg, pol.stats, windows, seed=0)
     assert np.isfinite(paths).all()
     t3 = table3([paths], windows)
-    # a random heading would average 90 deg; the shipped models are far better (val: 16.8 and 19.1 deg)
+    # a random heading would average 90 deg; the shipped models are far better (val: 16.8 and 18.6 deg)
     assert t3["bearing_error_deg"]["mean"] < 45.0, t3["bearing_error_deg"]
     # windows without a caller: the policy mostly stays put, like the expert
     none = windows["has_caller"] == 0
