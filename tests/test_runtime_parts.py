@@ -277,6 +277,7 @@ def test_robot_toml_is_the_documented_default() -> None:
 @pytest.mark.parametrize("text, match", [
     ('[odometry]\ntransport = "serial"\n', "transport"),
     ("[runtime]\nreplan_period_s = 0.0\n", "replan_period_s"),
+    ("[runtime]\nmin_replan_s = 1.0\n", "min_replan_s"),
     ("[publish]\nport = 70000\n", "port"),
     ("[odometri]\nport = 1\n", "unknown table"),
     ("[runtime]\npolicy_thread = 2\n", "policy_thread"),

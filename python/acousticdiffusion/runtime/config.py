@@ -65,8 +65,10 @@ class LoopConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"[runtime] `{name}` = {v!r}: must be a finite number >= 0")
         _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
-                  "recognizer_hop_s",
-                  "odom_stale_s", "odas_stale_s", "status_every_s")
+                  "recognizer_hop_s", "odom_stale_s", "odas_stale_s", "status_every_s")
+        if self.min_replan_s > self.replan_period_s:
+            raise ConfigError(f"[runtime] `min_replan_s` = {self.min_replan_s!r}: must not exceed "
+                              f"`replan_period_s` = {self.replan_period_s!r}")
 
 
 @dataclasses.dataclass(frozen=True)

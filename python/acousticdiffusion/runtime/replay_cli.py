@@ -117,7 +117,8 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
     core = build_core(cfg, stage)
     odo = read_odometry(odometry) if odometry else capture_odometry(folder)
     t0 = time.perf_counter()
-    plans = run_inputs(core, capture_inputs(folder, cfg.odas, stage, odo))
+    inputs = list(capture_inputs(folder, cfg.odas, stage, odo))  # recognition included; kept for --seeds
+    plans = run_inputs(core, inputs)
     wall = time.perf_counter() - t0
     truth = caller_truth(folder, cfg.odas, odo)
     summary: dict = {"capture": str(folder), "plans": len(plans), "wall_s": wall,
@@ -129,11 +130,13 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
                             "within_30deg": float(np.mean(err <= 30.0)), "median_error_deg": float(np.median(err)),
                             "mean_error_deg": float(np.mean(err))})
         if seeds:
-            inputs = list(capture_inputs(folder, cfg.odas, stage, odo))
             per_seed = []
             for seed in seeds:
-                c = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, seed=seed))
-                e = tick_errors(run_inputs(build_core(c, stage), inputs), truth, after_s)
+                if seed == cfg.runtime.seed:
+                    e = err  # the replay above
+                else:
+                    c = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, seed=seed))
+                    e = tick_errors(run_inputs(build_core(c, stage), inputs), truth, after_s)
                 per_seed.append({"seed": seed, "within_30deg": float(np.mean(e <= 30.0)) if e.size else None})
             scores = [s["within_30deg"] for s in per_seed if s["within_30deg"] is not None]
             summary["seeds"] = {"per_seed": per_seed, "within_30deg_mean": float(np.mean(scores)) if scores else None,
