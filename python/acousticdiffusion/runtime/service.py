@@ -78,6 +78,7 @@ class RuntimeService:
         self.plans: list[Plan] = []
         self.errors = 0
         self.health = Health(False, "starting")
+        self._hold_kind = "starting"
         self._stop = threading.Event()
         self._last_odas: float | None = None
         self._last_odom: float | None = None
@@ -199,24 +200,30 @@ class RuntimeService:
             s, self._pending_odom = self._pending_odom, None
             self._push(OdomObs(self.timebase.now(s.wall), s.x, s.y, s.yaw))
 
+    def _input_problem(self, wall: float) -> tuple[str, str]:
+        """(kind, reason) of the first stale or missing input, ("", "") when every input is healthy. The
+        kind names the hold; the reason adds how long, so it changes while the hold stays the same."""
+        rt = self.cfg.runtime
+        streams = self._json_streams
+        if self._last_odas is None:
+            return "odas-wait", "waiting for ODAS"
+        if any(s in self._down for s in streams):
+            return "odas-down", "ODAS " + "/".join(s for s in streams if s in self._down) + " disconnected"
+        if wall - self._last_odas > rt.odas_stale_s:
+            return "odas-stale", f"no ODAS message for {wall - self._last_odas:.2f} s"
+        if self._last_odom is None:
+            return "odom-wait", "waiting for odometry"
+        if wall - self._last_odom > rt.odom_stale_s:
+            return "odom-stale", f"no odometry for {wall - self._last_odom:.2f} s"
+        return "", ""
+
     def _check_health(self, wall: float) -> None:
         rt = self.cfg.runtime
-        reason = ""
-        json_streams = self._json_streams
-        if self._last_odas is None:
-            reason = "waiting for ODAS"
-        elif any(s in self._down for s in json_streams):
-            reason = "ODAS " + "/".join(s for s in json_streams if s in self._down) + " disconnected"
-        elif wall - self._last_odas > rt.odas_stale_s:
-            reason = f"no ODAS message for {wall - self._last_odas:.2f} s"
-        elif self._last_odom is None:
-            reason = "waiting for odometry"
-        elif wall - self._last_odom > rt.odom_stale_s:
-            reason = f"no odometry for {wall - self._last_odom:.2f} s"
-        ok = not reason
-        kind = reason.split(" for ")[0]  # "no odometry for 0.31 s" and "... 0.35 s" are the same hold
-        if ok != self.health.ok or (not ok and (self.core.held is None or kind != self.health.reason.split(" for ")[0])):
+        kind, reason = self._input_problem(wall)
+        ok = not kind
+        if ok != self.health.ok or (not ok and (self.core.held is None or kind != self._hold_kind)):
             self.health = Health(ok, reason)
+            self._hold_kind = kind
             if ok:
                 log.info("inputs healthy: planning")
             self._push(self.health)
