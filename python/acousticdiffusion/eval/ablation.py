@@ -24,17 +24,13 @@ ROLE_MAPS = (ATTRACT, 3 + ATTRACT)  # normalized log-odds channel and ray-map ch
 
 
 @functools.lru_cache(maxsize=1)
-def _prior_readout() -> np.ndarray:
+def prior_readout() -> np.ndarray:
+    """The (3, 10) readout of a (default window) field that has seen nothing (read-only, built once)."""
     f = WindowConfig().field_config().build()
     f.render()
     a = np.asarray(f.readout_array(), dtype=np.float32)
     a.flags.writeable = False
     return a
-
-
-def prior_readout() -> np.ndarray:
-    """The (3, 10) readout of a (default window) field that has seen nothing."""
-    return _prior_readout()
 
 
 def _copy(w: Arrays) -> Arrays:

@@ -114,7 +114,6 @@ class RuntimeCore:
         if min_replan_s is not None and not (math.isfinite(min_replan_s) and 0 < min_replan_s <= replan_period_s):
             raise ValueError(f"min_replan_s must be in (0, replan_period_s = {replan_period_s}], got {min_replan_s}")
         self.min_replan_s = min_replan_s
-        self._last_preferred: int | None = None
         self.planner = planner
         self.online = OnlineWindows(windows, odas, speech_threshold, beta)
         self.replan_period_s = replan_period_s
@@ -171,7 +170,8 @@ class RuntimeCore:
         """The replanning period for the newest tick: shortened to ``min_replan_s`` when the preferred
         track is a different one than at the last plan."""
         pref = self.online.builder.preferred_track
-        if self.min_replan_s is not None and pref is not None and pref != self._last_preferred:
+        last = self.last_window.preferred_track if self.last_window is not None else None
+        if self.min_replan_s is not None and pref is not None and pref != last:
             return self.min_replan_s
         return self.replan_period_s
 
@@ -194,7 +194,6 @@ class RuntimeCore:
                   "plan": (time.perf_counter() - t1) * 1e3}
         self.last_window = w
         self._last_plan_t = t
-        self._last_preferred = w.preferred_track
         plan = Plan(self.seq, w.k, w.t, w.pose, res.path, False, "", self.planner.name, w.preferred_track,
                     field_estimate(w), res.source, res.aligned_rad, stages)
         self.seq += 1
