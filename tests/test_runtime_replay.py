@@ -86,8 +86,13 @@ def test_replay_scores_each_sampling_seed(tmp_path: Path) -> None:
     s = json.loads((tmp_path / "summary.json").read_text())
     per = s["seeds"]["per_seed"]
     assert [p["seed"] for p in per] == [0, 1]
-    assert per[0]["within_30deg"] == s["within_30deg"]  # the configured seed is 0: the same replay
+    assert per[0]["within_30deg"] == s["within_30deg"]  # the configured seed is 0
     assert s["seeds"]["within_30deg_min"] == min(p["within_30deg"] for p in per)
+    # seed 1 scores what a plain replay configured with seed 1 scores
+    cfg = tmp_path / "seed1.toml"
+    cfg.write_text("[runtime]\nseed = 1\n")
+    assert cli.main(["replay", "caller_vs_phone", "--out", str(tmp_path / "one"), "--config", str(cfg)]) == 0
+    assert json.loads((tmp_path / "one" / "summary.json").read_text())["within_30deg"] == per[1]["within_30deg"]
 
 
 @pytest.mark.parametrize("text, seeds", [("0-3", [0, 1, 2, 3]), ("0,5", [0, 5]), ("7", [7])])
