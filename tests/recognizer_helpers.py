@@ -3,19 +3,15 @@
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-SHIPPED_CHECKPOINT = REPO / "models" / "recognizer" / "embedded"
+from acousticdiffusion.odas.captures import default_captures_dir
+from acousticdiffusion.resources import models_dir
 
-
-def captures_dir() -> Path:
-    env = os.environ.get("AD_ODAS_CAPTURES")
-    return Path(env) if env else REPO.parent / "shared" / "odas-captures"
+SHIPPED_CHECKPOINT = models_dir() / "recognizer" / "embedded"
 
 
 def read_sst(path: Path) -> list[dict]:
@@ -63,7 +59,7 @@ class Capture:
 
 
 def load_capture(name: str) -> Capture:
-    d = captures_dir() / name
+    d = default_captures_dir() / name
     msgs = read_sst(d / "sst.json")
     ids = np.array([[s["id"] for s in m["src"]] for m in msgs], dtype=np.int64)
     xyz = np.array([[[s["x"], s["y"], s["z"]] for s in m["src"]] for m in msgs], dtype=np.float64)

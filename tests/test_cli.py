@@ -42,3 +42,20 @@ def test_every_bench_target_has_working_help() -> None:
         parser, module = target_parser(name)
         assert callable(getattr(module, "run"))
         assert "--json" in parser.format_help()
+
+
+def test_config_lists_prints_and_copies_the_shipped_configs(tmp_path, capsys) -> None:
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    assert cli.main(["config"]) == 0
+    listed = [line.split("\t")[0] for line in capsys.readouterr().out.splitlines()]
+    assert listed == ["field", "policy", "robot", "synth"]
+    assert cli.main(["config", "robot"]) == 0
+    assert capsys.readouterr().out == shipped_config("robot").read_text()
+    out = tmp_path / "robot.toml"
+    assert cli.main(["config", "robot", "--out", str(out)]) == 0
+    assert RuntimeConfig.from_toml(out) == RuntimeConfig()  # the copy holds the built-in defaults
+    assert cli.main(["config", "robot", "--out", str(out)]) == 2  # never over an existing file
+    assert cli.main(["config", "robot", "--out", str(out), "--force"]) == 0
+    assert cli.main(["config", "nope"]) == 2

@@ -11,6 +11,7 @@ import pytest
 
 from acousticdiffusion import _core
 from acousticdiffusion.field import ATTRACT, NEUTRAL, FieldConfig
+from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.tomlconfig import ConfigError, from_mapping, load, to_toml
 
 
@@ -129,5 +130,5 @@ def test_toml_round_trip_and_errors(tmp_path) -> None:
 def test_shipped_example_config_is_the_default() -> None:
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "configs" / "field.toml"
+    path = shipped_config("field")
     assert FieldConfig.from_toml(path) == FieldConfig()

@@ -37,3 +37,9 @@ def test_train_and_export_from_a_synthesized_split(tmp_path: Path, capsys) -> No
     paths, source = sample_paths(pol, pol.cfg, pol.stats, inputs["bev"][:2], inputs["doa"][:2], inputs["ego"][:2],
                                  inputs["latent"][:2], np.random.default_rng(0))
     assert paths.shape == (2, 80, 2) and np.isfinite(paths).all() and source.shape == (2, 2)
+
+
+def test_export_without_a_checkpoint_is_a_clear_error(tmp_path: Path, caplog) -> None:
+    (tmp_path / "empty").mkdir()
+    assert cli.main(["export", "--run", str(tmp_path / "empty"), "--out", str(tmp_path / "onnx")]) == 2
+    assert "no checkpoint in" in caplog.text and not (tmp_path / "onnx").exists()

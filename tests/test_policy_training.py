@@ -89,28 +89,31 @@ def test_onnx_export_matches_torch_and_checks_metadata(tmp_path: Path) -> None:
 
 
 DDP_SCRIPT = """
-import json, sys
-import numpy as np
+import json, os, sys
+from pathlib import Path
 sys.path.insert(0, sys.argv[2])
 from test_policy_network import SMALL, random_split
 from acousticdiffusion.policy.train import TrainConfig, train
 cfg = TrainConfig(steps=6, batch_size=8, lr=1e-3, warmup_steps=2, ckpt_every=6, val_every=3, threads=1)
 res = train(random_split(SMALL, 16), None, sys.argv[1], SMALL, cfg, progress=False)
-print(json.dumps({"step": res.step}))
+# one file per rank: both ranks printing to one stdout can interleave on a line
+Path(sys.argv[3], f"rank-{os.environ['RANK']}.json").write_text(json.dumps({"step": res.step}))
 """
 
 
 def test_data_parallel_training_with_two_gloo_processes(tmp_path: Path) -> None:
     script = tmp_path / "ddp_job.py"
     script.write_text(DDP_SCRIPT)
+    ranks = tmp_path / "ranks"
+    ranks.mkdir()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", str(script),
-         str(tmp_path / "out"), str(Path(__file__).parent)],
+         str(tmp_path / "out"), str(Path(__file__).parent), str(ranks)],
         capture_output=True, text=True, env=env, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    steps = [json.loads(line)["step"] for line in proc.stdout.splitlines() if line.startswith("{")]
-    assert steps == [6, 6]
+    steps = {p.name: json.loads(p.read_text())["step"] for p in sorted(ranks.glob("rank-*.json"))}
+    assert steps == {"rank-0.json": 6, "rank-1.json": 6}
     state = json.loads((tmp_path / "out" / "checkpoints" / "step-0000006" / "state.json").read_text())
     assert state["step"] == 6 and [h["step"] for h in state["history"]] == [1, 3, 6]

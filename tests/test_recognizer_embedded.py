@@ -20,10 +20,11 @@ from acousticdiffusion.recognizer import (
 from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
 from acousticdiffusion.recognizer.synth_sounds import telephone
 from acousticdiffusion.recognizer.synth_speech import espeak_available
-from recognizer_helpers import SHIPPED_CHECKPOINT, captures_dir, load_capture
+from acousticdiffusion.odas.captures import default_captures_dir
+from recognizer_helpers import SHIPPED_CHECKPOINT, load_capture
 
 needs_espeak = pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
-needs_captures = pytest.mark.skipif(not captures_dir().is_dir(), reason="ODAS captures not found")
+needs_captures = pytest.mark.skipif(not default_captures_dir().is_dir(), reason="ODAS captures not found")
 
 
 @pytest.fixture(scope="module")

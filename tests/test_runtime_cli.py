@@ -10,17 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-PORTS = """
-[odometry]
-port = 0
-[publish]
-port = 9
-[odas_listener]
-ssl_port = 0
-sst_port = 0
-separated_port = 0
-postfiltered_port = -1
-"""
+from runtime_helpers import EPHEMERAL_PORTS
 
 
 def _run(args: list[str], **kw) -> subprocess.Popen:  # type: ignore[no-untyped-def]
@@ -30,7 +20,7 @@ def _run(args: list[str], **kw) -> subprocess.Popen:  # type: ignore[no-untyped-
 
 def test_run_holds_without_inputs_and_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
     cfg = tmp_path / "robot.toml"
-    cfg.write_text(PORTS)
+    cfg.write_text(EPHEMERAL_PORTS)
     run_dir = tmp_path / "run"
     p = _run(["run", "--config", str(cfg), "--run-dir", str(run_dir)])
     deadline = time.monotonic() + 60
@@ -50,7 +40,7 @@ def test_run_holds_without_inputs_and_stops_cleanly_on_sigterm(tmp_path: Path) -
 
 def test_run_refuses_ros2_without_rclpy_and_bad_configs(tmp_path: Path) -> None:
     cfg = tmp_path / "robot.toml"
-    cfg.write_text(PORTS.replace("[publish]\nport = 9", '[publish]\ntransport = "ros2"'))
+    cfg.write_text(EPHEMERAL_PORTS.replace("[publish]\nport = 9", '[publish]\ntransport = "ros2"'))
     p = _run(["run", "--config", str(cfg), "--run-dir", str(tmp_path / "r")])
     _, err = p.communicate(timeout=60)
     assert p.returncode == 1 and "rclpy is not importable" in err

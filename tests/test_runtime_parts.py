@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from acousticdiffusion.odas.emulate import EmulatorSettings, Hop
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.runtime import ros2
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import Health, RuntimeCore, TrackReset
@@ -38,7 +39,6 @@ from acousticdiffusion.windows.observations import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-REPO = Path(__file__).resolve().parents[1]
 HOP_S = 128 / 16000
 
 
@@ -271,7 +271,7 @@ def test_attraction_posterior_shares_preference_among_attract_tracks() -> None:
 
 # ---- config and inputs --------------------------------------------------------------------------
 def test_robot_toml_is_the_documented_default() -> None:
-    assert RuntimeConfig.from_toml(REPO / "configs" / "robot.toml") == RuntimeConfig()
+    assert RuntimeConfig.from_toml(shipped_config("robot")) == RuntimeConfig()
 
 
 @pytest.mark.parametrize("text, match", [

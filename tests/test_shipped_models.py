@@ -12,9 +12,10 @@ from acousticdiffusion import cli
 from acousticdiffusion.dataset.shards import load_dataset
 from acousticdiffusion.policy.evaluate import sample_split, table3
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+from acousticdiffusion.resources import models_dir
 from acousticdiffusion.windows import layout as L
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = models_dir()
 
 
 @pytest.mark.parametrize("name, prediction", [("policy", "sample"), ("policy-eps", "epsilon")])

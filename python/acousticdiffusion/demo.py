@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--caller", choices=("female", "male", "none"), default="female")
     parser.add_argument("--competing", action="store_true", help="add a competing calm speaker")
     parser.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
-    parser.add_argument("--policy", default="models/policy", help="exported policy folder (default: the shipped model)")
+    parser.add_argument("--policy", default="policy", help="exported policy folder or shipped model name (default: the shipped `policy`)")
 
 
 def free_ports(n: int, kind: int = socket.SOCK_STREAM) -> list[int]:

@@ -9,11 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
+import sys
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10 (e.g. JetPack 6 on a Jetson): the same parser, packaged as tomli
+    import tomli as tomllib
 
 T = TypeVar("T")
 

@@ -10,6 +10,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
+
+log = logging.getLogger(__name__)
 
 # target -> (module, one-line help)
 TARGETS: dict[str, tuple[str, str]] = {
@@ -43,7 +46,11 @@ def target_parser(name: str) -> tuple[argparse.ArgumentParser, object]:
 def run(args: argparse.Namespace) -> int:
     parser, module = target_parser(args.target)
     targs = parser.parse_args(args.rest)
-    result = module.run(targs)  # type: ignore[attr-defined]
+    try:
+        result = module.run(targs)  # type: ignore[attr-defined]
+    except (FileNotFoundError, ValueError) as exc:  # a bad --model, capture folder or option value
+        log.error("bench %s: %s", args.target, exc)
+        return 2
     if targs.json:
         print(json.dumps(result))
     else:

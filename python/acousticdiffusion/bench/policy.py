@@ -1,8 +1,8 @@
 """Policy replan latency: encoders + 16 DDIM steps + heading alignment, onnxruntime vs torch eager.
 
-Uses the exported model in ``--model`` (default models/policy) when it exists, otherwise a
-random-weight policy of the default size exported to a temporary folder: the cost of a replan does
-not depend on the weights.
+Uses the exported model ``--model`` (a folder or a shipped model name, default the shipped ``policy``);
+``--model random`` times a random-weight policy of the default size exported to a temporary folder:
+the cost of a replan does not depend on the weights.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from acousticdiffusion.bench.timing import machine, summary_ms, time_calls
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", type=Path, default=Path("models/policy"), help="exported policy folder")
+    parser.add_argument("--model", default="policy", help="exported policy folder, shipped model name, or `random`")
     parser.add_argument("--replans", type=int, default=50, help="timed replans per backend")
     parser.add_argument("--threads", type=int, default=2, help="intra-op threads (onnxruntime and torch)")
 
@@ -33,15 +33,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from acousticdiffusion.policy.export import example_inputs, export_onnx
     from acousticdiffusion.policy.network import PolicyNet
     from acousticdiffusion.policy.normalize import RangeNormalizer
-    from acousticdiffusion.policy.onnx_runtime import META_FILE, WEIGHTS_FILE, OnnxPolicy
+    from acousticdiffusion.policy.onnx_runtime import WEIGHTS_FILE, OnnxPolicy
     from acousticdiffusion.policy.sampler import TorchBackend, sample_paths
+    from acousticdiffusion.resources import resolve_model
 
     torch.set_num_threads(args.threads)
     tmp = None
-    if (args.model / META_FILE).exists():
+    if args.model != "random":
         from safetensors.torch import load_file
 
-        folder, weights = args.model, "shipped"
+        folder, weights = resolve_model(args.model, "--model"), "shipped"
         pol = OnnxPolicy(folder, threads=args.threads)
         cfg, stats = pol.cfg, pol.stats
         net = PolicyNet(cfg).eval()

@@ -1,4 +1,4 @@
-"""The synthesis configuration: one TOML file (configs/synth.toml) with a table per part."""
+"""The synthesis configuration: one TOML file (the shipped synth.toml) with a table per part."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from typing import Any
 
 from acousticdiffusion.expert.potential import ExpertConfig
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.scenes.library import LibraryConfig
 from acousticdiffusion.scenes.scene import SceneConfig
 from acousticdiffusion.sim.params import SimParams
@@ -58,4 +59,5 @@ class SynthConfig:
 
 
 def default_config_path() -> Path:
-    return Path(__file__).resolve().parents[3] / "configs" / "synth.toml"
+    """The shipped ``synth.toml`` (it holds the simulator's fit to the real captures)."""
+    return shipped_config("synth")

@@ -22,8 +22,9 @@ log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", type=Path, action="append", default=None,
-                        help="exported policy (repeatable; default every models/policy*, models/policy first)")
+    parser.add_argument("--model", action="append", default=None,
+                        help="exported policy folder or shipped model name (repeatable; default every shipped "
+                        "policy*, `policy` first)")
     parser.add_argument("--val", type=Path, default=Path("runs/data/val"), help="val split (made when missing)")
     parser.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -34,11 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _models(args: argparse.Namespace) -> list[Path]:
-    from acousticdiffusion.runtime.config import resolve_model
+    from acousticdiffusion.resources import models_dir, resolve_model
 
     if args.model:
-        return [resolve_model(str(m)) for m in args.model]
-    root = resolve_model("models")
+        return [resolve_model(str(m), "--model") for m in args.model]
+    root = models_dir()
     found = sorted(p for p in root.glob("policy*") if (p / "policy.json").exists())
     return sorted(found, key=lambda p: p.name != "policy")  # the runtime's default first
 

@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.resources import source_checkout
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -130,11 +131,15 @@ def read_capture(
 
 
 def default_captures_dir() -> Path:
-    """``$AD_ODAS_CAPTURES``, else ``<repo>/../shared/odas-captures`` (the real ODAS captures)."""
+    """``$AD_ODAS_CAPTURES``, else, in a source checkout, ``<repo>/../shared/odas-captures`` (the real
+    ODAS captures). An installed package has no such folder: FileNotFoundError saying what to set."""
     env = os.environ.get("AD_ODAS_CAPTURES")
     if env:
         return Path(env)
-    repo = Path(__file__).resolve().parents[3]
+    repo = source_checkout()
+    if repo is None:
+        raise FileNotFoundError("no ODAS captures folder: set AD_ODAS_CAPTURES to the folder holding the named "
+                                "captures, or give a capture folder's path")
     return repo.parent / "shared" / "odas-captures"
 
 

@@ -102,22 +102,9 @@ def tables_2_3(results: dict[str, Any]) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
-    from acousticdiffusion.dataset.shards import load_dataset
-    from acousticdiffusion.policy.evaluate import sample_split, table2, table3
-    from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+    from acousticdiffusion.pipeline import evaluate_policy
 
-    manifest, windows = load_dataset(args.val)
-    results: dict[str, Any] = {"val": str(args.val), "windows": int(windows["bev"].shape[0]), "seeds": args.seeds,
-                               "models": {}, "expert": {"table3": table3([windows["target"]], windows),
-                                                        "table2": table2([windows["target"]], windows)}}
-    for folder in args.model:
-        pol = OnnxPolicy(folder, threads=args.threads, expect={"layout_version": manifest["layout_version"]})
-        samples = []
-        for seed in args.seeds:
-            log.info("sampling %s with seed %d", folder, seed)
-            samples.append(sample_split(pol, pol.cfg, pol.stats, windows, seed))
-        results["models"][str(folder)] = {"prediction": pol.cfg.prediction, "step": pol.meta.get("step"),
-                                          "table3": table3(samples, windows), "table2": table2(samples, windows)}
+    results = evaluate_policy(args.model, args.val, args.seeds, args.threads)
     atomic.write_json(args.out / "results.json", results)
     command = "acousticdiffusion evaluate-policy " + " ".join(
         [f"--model {m}" for m in args.model] + [f"--val {args.val}", "--seeds " + " ".join(map(str, args.seeds)),

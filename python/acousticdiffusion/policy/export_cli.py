@@ -4,25 +4,26 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 from pathlib import Path
+
+log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run", type=Path, required=True, help="training run folder (or a checkpoint folder)")
-    parser.add_argument("--out", type=Path, default=Path("models/policy"), help="output folder (default models/policy)")
+    parser.add_argument("--out", type=Path, required=True,
+                        help="output folder (python/acousticdiffusion/models/policy in a checkout replaces the shipped model)")
     parser.add_argument("--weights", choices=("ema", "model"), default="ema")
 
 
 def run(args: argparse.Namespace) -> int:
-    from acousticdiffusion.policy.export import export_onnx
-    from acousticdiffusion.policy.train import latest_checkpoint, load_weights
+    from acousticdiffusion.pipeline import export_policy
 
-    ckpt = args.run if (args.run / "state.json").exists() else latest_checkpoint(args.run)
-    if ckpt is None:
-        raise SystemExit(f"no checkpoint in {args.run}")
-    net, _cfg, stats, state = load_weights(ckpt, args.weights)
-    meta = {k: state.get(k) for k in ("recognizer_backend", "layout_version", "train_data")}
-    meta.update({"step": state["step"], "weights": args.weights, "history": state.get("history", [])[-1:]})
-    report = export_onnx(net, stats.to_dict(), args.out, meta)
-    print(json.dumps({"exported": str(args.out), "step": state["step"], "max_abs_diff_vs_torch": report}))
+    try:
+        exp = export_policy(args.run, args.out, args.weights)
+    except FileNotFoundError as exc:
+        log.error("%s", exc)
+        return 2
+    print(json.dumps({"exported": str(exp.folder), "step": exp.step, "max_abs_diff_vs_torch": exp.parity}))
     return 0

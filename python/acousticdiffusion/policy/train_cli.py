@@ -28,11 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from acousticdiffusion.dataset.shards import load_dataset
+    from acousticdiffusion.pipeline import train_policy
     from acousticdiffusion.policy.config import PolicyConfig
-    from acousticdiffusion.policy.data import policy_inputs
-    from acousticdiffusion.policy.train import TrainConfig, train
-    from acousticdiffusion.policy.validate import sampling_validator
+    from acousticdiffusion.policy.train import TrainConfig
 
     pcfg = PolicyConfig.from_toml(args.config) if args.config else PolicyConfig()
     tcfg = TrainConfig.from_toml(args.config) if args.config else TrainConfig()
@@ -40,18 +38,8 @@ def run(args: argparse.Namespace) -> int:
         pcfg = dataclasses.replace(pcfg, prediction=args.prediction)
     overrides = {k: v for k, v in (("steps", args.steps), ("batch_size", args.batch_size), ("seed", args.seed)) if v is not None}
     tcfg = dataclasses.replace(tcfg, **overrides)
-    manifest, windows = load_dataset(args.data)
-    train_arrays = policy_inputs(windows)
-    validate, val_arrays = None, None
-    if args.val:
-        _, vwin = load_dataset(args.val)
-        val_arrays = policy_inputs(vwin)
-        validate = sampling_validator(val_arrays, vwin["has_caller"], tcfg.val_windows)
-    meta = {"recognizer_backend": manifest.get("recognizer_backend"), "layout_version": manifest.get("layout_version"),
-            "train_data": {"windows": manifest.get("windows"), "seed": manifest.get("seed"),
-                           "config_hash": manifest.get("config_hash")}}
-    res = train(train_arrays, val_arrays, args.out, pcfg, tcfg, resume=args.resume, validate=validate,
-                extra_meta=meta, progress=not args.no_progress)
+    res = train_policy(args.data, args.out, val=args.val, policy=pcfg, train=tcfg, resume=args.resume,
+                       progress=not args.no_progress)
     if res.history:
         log.info("final: %s", res.history[-1])
     print(f"trained to step {res.step}; checkpoint {res.checkpoint}")

@@ -7,18 +7,13 @@ length, levels and thresholds always come from the checkpoint.
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from acousticdiffusion.recognizer.interface import Recognizer, load_recognizer
 from acousticdiffusion.recognizer.scheduler import WindowScheduler
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from acousticdiffusion.tomlconfig import read_toml
 
 
 @dataclass(frozen=True)
@@ -47,9 +42,7 @@ class RecognizerConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path, table: str = "recognizer") -> RecognizerConfig:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-        return cls.from_dict(doc.get(table, {}))
+        return cls.from_dict(read_toml(path).get(table, {}))
 
     def build(self) -> tuple[Recognizer, WindowScheduler]:
         rec = load_recognizer(self.checkpoint, backend=self.backend, threads=self.threads, onnx_path=self.onnx_path)

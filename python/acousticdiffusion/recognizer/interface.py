@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from acousticdiffusion.recognizer.backend import Backend
+from acousticdiffusion.resources import models_dir
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
 from acousticdiffusion.recognizer.roles import SourceRole, assign_roles
@@ -19,11 +20,11 @@ CHECKPOINT_ENV = "AD_RECOGNIZER_CHECKPOINT"
 
 
 def default_checkpoint_dir() -> Path:
-    """``$AD_RECOGNIZER_CHECKPOINT``, else the embedded checkpoint shipped in ``<repo>/models/``."""
+    """``$AD_RECOGNIZER_CHECKPOINT``, else the embedded checkpoint under ``resources.models_dir()``."""
     env = os.environ.get(CHECKPOINT_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[3] / "models" / "recognizer" / "embedded"
+    return models_dir() / "recognizer" / "embedded"
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:

@@ -6,7 +6,8 @@ import logging
 
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 from acousticdiffusion.recognizer.config import RecognizerConfig
-from acousticdiffusion.runtime.config import RuntimeConfig, resolve_model
+from acousticdiffusion.resources import resolve_model
+from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import RuntimeCore
 from acousticdiffusion.runtime.planner import Planner, PolicyPlanner
 from acousticdiffusion.runtime.recognition import RecognitionStage
@@ -16,14 +17,14 @@ log = logging.getLogger(__name__)
 
 
 def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
-    rc = RecognizerConfig(checkpoint=str(resolve_model(cfg.runtime.recognizer)) if cfg.runtime.recognizer else None,
+    rc = RecognizerConfig(checkpoint=str(resolve_model(cfg.runtime.recognizer, "[runtime] recognizer")) if cfg.runtime.recognizer else None,
                           threads=cfg.runtime.recognizer_threads, hop_s=cfg.runtime.recognizer_hop_s)
     rec, _ = rc.build()
     return RecognitionStage(rec, cfg.runtime.recognizer_hop_s)
 
 
 def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPlanner:
-    folder = resolve_model(cfg.runtime.policy)
+    folder = resolve_model(cfg.runtime.policy, "[runtime] policy")
     policy = OnnxPolicy(folder, threads=cfg.runtime.policy_threads,
                         expect={"recognizer_backend": recognizer_backend, "layout_version": LAYOUT_VERSION})
     log.info("policy %s (step %s, %s prediction)", folder, policy.meta.get("step"), policy.cfg.prediction)

@@ -1,4 +1,4 @@
-"""The runtime's configuration: ``configs/robot.toml``, one table per part (every key optional).
+"""The runtime's configuration: the shipped ``robot.toml``, one table per part (every key optional).
 
 ``[runtime]`` models, threads, replanning and staleness limits, the run log; ``[odometry]`` where
 odometry comes from; ``[publish]`` where paths go; ``[odas_listener]`` the ports ODAS connects to;
@@ -29,8 +29,9 @@ def _positive(table: str, obj: object, *names: str) -> None:
 class LoopConfig:
     """TOML ``[runtime]``."""
 
-    policy: str = "models/policy"
-    """Exported policy folder (``acousticdiffusion export``); relative paths are from the repository."""
+    policy: str = "policy"
+    """Exported policy folder (``acousticdiffusion export``), relative to the current directory, or the
+    name of a shipped model (``policy``, ``policy-eps``; see ``acousticdiffusion.resources``)."""
     recognizer: str = ""
     """Recognizer checkpoint folder; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the shipped embedded one."""
     policy_threads: int = 2
@@ -119,16 +120,3 @@ class RuntimeConfig:
     @classmethod
     def from_toml(cls, path: str | Path) -> RuntimeConfig:
         return load_tables(cls, path)
-
-
-def repo_root() -> Path:
-    return Path(__file__).resolve().parents[3]
-
-
-def resolve_model(path: str) -> Path:
-    """A model folder: as given if it exists, else relative to the repository (for the shipped models)."""
-    p = Path(path)
-    if p.exists() or p.is_absolute():
-        return p
-    q = repo_root() / p
-    return q if q.exists() else p

@@ -10,6 +10,7 @@ checks that every recorded path comes out again bit for bit.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import logging
 import time
@@ -143,7 +144,11 @@ def replay_capture(folder: Path, out: Path, config: Path | None, odometry: Path 
                                 "within_30deg_min": float(np.min(scores)) if scores else None}
     _write_plans(out, plans)
     bev = core.last_window.arrays["bev"] if core.last_window is not None else None
-    summary["plot"] = str(plot_replay(plans, bev, truth, out / "replay.png", title=f"replay: {folder.name}"))
+    summary["plot"] = None
+    if importlib.util.find_spec("matplotlib") is None:  # the robot's base install has no plotting
+        log.warning("no replay.png: matplotlib is not installed (pip install 'acousticdiffusion[viz]')")
+    else:
+        summary["plot"] = str(plot_replay(plans, bev, truth, out / "replay.png", title=f"replay: {folder.name}"))
     return summary
 
 

@@ -31,7 +31,8 @@ from acousticdiffusion.odas.live import (
     SstEvent,
 )
 from acousticdiffusion.runtime.build import build_core, load_stage
-from acousticdiffusion.runtime.config import RuntimeConfig, resolve_model
+from acousticdiffusion.resources import resolve_model
+from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
 from acousticdiffusion.runtime.odometry import OdometryFeed, OdomSample

@@ -236,7 +236,7 @@ def simulated_summaries(real_raw: dict[str, Any], params: SimParams, seeds: int,
 
 def run_fit(captures: Path | None, docs: Path | None, seeds: int) -> dict[str, Any]:
     root = Path(captures) if captures else default_captures_dir()
-    docs = Path(docs) if docs else Path(__file__).resolve().parents[3] / "docs"
+    docs = Path(docs) if docs else Path("docs")
     real_raw = load_real(root)
     classes = {n: [s.cls for s in real_raw[n][2]] for n in CAPTURES}
     real = {n: stream_stats(*real_raw[n]) for n in CAPTURES}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--captures", type=Path, default=None, help="odas-captures folder (default: $AD_ODAS_CAPTURES or ../shared)")
-    parser.add_argument("--docs", type=Path, default=None, help="where simulator.md, simulator_fit.json and plots go (default: docs/)")
+    parser.add_argument("--docs", type=Path, default=None, help="where simulator.md, simulator_fit.json and plots go (default: ./docs, the current directory's)")
     parser.add_argument("--seeds", type=int, default=24, help="simulated runs per capture scene")
 
 
