@@ -13,11 +13,11 @@ torch = pytest.importorskip("torch")
 transformers = pytest.importorskip("transformers")
 
 from acousticdiffusion.recognizer import CheckpointError, Recognizer, RecognizerCheckpoint, load_recognizer
-from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, fbank, window_features
-from acousticdiffusion.recognizer.ast_labels import SPEECH_FAMILY
-from acousticdiffusion.recognizer.embedded import EmbeddedBackend
-from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
-from acousticdiffusion.recognizer.synth_speech import espeak_available
+from acousticdiffusion.recognizer.backends.ast.features import AstFeatureSpec, fbank, window_features
+from acousticdiffusion.recognizer.backends.ast.labels import SPEECH_FAMILY
+from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedBackend
+from acousticdiffusion.audiosynth.labelled import SynthSpec, synthesize
+from acousticdiffusion.audiosynth.speech import espeak_available
 
 pytestmark = pytest.mark.skipif(not espeak_available(), reason="espeak-ng not installed")
 
@@ -35,7 +35,7 @@ def tiny_ast(path: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def ast_setup(tmp_path_factory):
-    from acousticdiffusion.recognizer.fit_ast import AstFitConfig, fit_ast
+    from acousticdiffusion.recognizer.fit.ast import AstFitConfig, fit_ast
 
     root = tmp_path_factory.mktemp("ast")
     model = tiny_ast(root / "tiny-ast")
@@ -60,7 +60,7 @@ def test_numpy_features_match_ast_feature_extractor() -> None:
 
 
 def test_tiny_ast_loads_and_is_identical_after_save_load(ast_setup, tmp_path: Path) -> None:
-    from acousticdiffusion.recognizer.ast_torch import AstTorchBackend
+    from acousticdiffusion.recognizer.backends.ast.torch_backend import AstTorchBackend
 
     model, ckdir, clips = ast_setup
     ck = RecognizerCheckpoint.load(ckdir, backend="ast")
@@ -88,8 +88,8 @@ def test_tiny_ast_loads_and_is_identical_after_save_load(ast_setup, tmp_path: Pa
 
 
 def test_onnx_export_matches_torch(ast_setup, tmp_path: Path) -> None:
-    from acousticdiffusion.recognizer.ast_torch import AstTorchBackend
-    from acousticdiffusion.recognizer.export_onnx import export_ast_onnx
+    from acousticdiffusion.recognizer.backends.ast.torch_backend import AstTorchBackend
+    from acousticdiffusion.recognizer.backends.ast.export import export_ast_onnx
 
     model, ckdir, clips = ast_setup
     onnx_path = export_ast_onnx(ckdir, tmp_path / "ast_recognizer.onnx", model)
@@ -123,7 +123,7 @@ def test_ast_checkpoint_refuses_the_wrong_backend(ast_setup) -> None:
 def test_fit_recognizer_cli_ast_with_onnx_export(ast_setup, tmp_path: Path) -> None:
     import argparse
 
-    from acousticdiffusion.recognizer import fit_cli
+    from acousticdiffusion.recognizer.fit import cli as fit_cli
 
     model, _, _ = ast_setup
     p = argparse.ArgumentParser()

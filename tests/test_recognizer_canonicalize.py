@@ -8,9 +8,9 @@ from acousticdiffusion.recognizer.canonicalize import (
     WindowSpec,
     canonicalize,
     downmix,
-    resample,
     to_float_audio,
 )
+from acousticdiffusion.resampling import resample
 from acousticdiffusion.recognizer.ring_buffer import TrackAudioBuffers
 from acousticdiffusion.recognizer.scheduler import WindowScheduler
 from hypothesis import given, settings

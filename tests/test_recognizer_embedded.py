@@ -17,9 +17,9 @@ from acousticdiffusion.recognizer import (
     WindowScheduler,
     load_recognizer,
 )
-from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
-from acousticdiffusion.recognizer.synth_sounds import telephone
-from acousticdiffusion.recognizer.synth_speech import espeak_available
+from acousticdiffusion.audiosynth.labelled import SynthSpec, synthesize
+from acousticdiffusion.audiosynth.sounds import telephone
+from acousticdiffusion.audiosynth.speech import espeak_available
 from acousticdiffusion.odas.captures import default_captures_dir
 from recognizer_helpers import SHIPPED_CHECKPOINT, load_capture
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from acousticdiffusion.recognizer import RecognizerCheckpoint, corpora, fit_cli, load_recognizer
-from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
-from acousticdiffusion.recognizer.synth_speech import espeak_available
+from acousticdiffusion.audiosynth.labelled import SynthSpec, synthesize
+from acousticdiffusion.audiosynth.speech import espeak_available
 
 
 def _write_wav(path: Path, x: np.ndarray, rate: int = 16000) -> None:

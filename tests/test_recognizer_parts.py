@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from acousticdiffusion.recognizer import embedded_features as ef
-from acousticdiffusion.recognizer.logistic import balanced_threshold, fit_logistic
+from acousticdiffusion.recognizer.backends.embedded import features as ef
+from acousticdiffusion.recognizer.fit.logistic import balanced_threshold, fit_logistic
 from acousticdiffusion.recognizer.roles import Role, assign_roles, logit, preference
-from acousticdiffusion.recognizer.silero import SileroVad, silero_model_path
+from acousticdiffusion.recognizer.backends.embedded.silero import SileroVad, silero_model_path
 
 
 def test_roles_gate_then_rank_never_avoid() -> None:
@@ -97,7 +97,7 @@ def test_latent_is_level_invariant_and_finite() -> None:
 
 
 def test_effort_tilt_keeps_level_and_changes_spectrum() -> None:
-    from acousticdiffusion.recognizer.synth_speech import effort_tilt
+    from acousticdiffusion.audiosynth.speech import effort_tilt
 
     x = np.random.default_rng(4).standard_normal(16000)
     for amount in (-0.8, 0.5):
@@ -119,7 +119,7 @@ def test_default_checkpoint_dir_env_override(monkeypatch, tmp_path) -> None:
 
 def test_embedded_backend_accepts_any_window_length() -> None:
     from acousticdiffusion.recognizer import Recognizer, RecognizerCheckpoint, WindowSpec
-    from acousticdiffusion.recognizer.embedded import EmbeddedBackend
+    from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedBackend
     from recognizer_helpers import SHIPPED_CHECKPOINT
 
     ck = RecognizerCheckpoint.load(SHIPPED_CHECKPOINT)

@@ -51,7 +51,7 @@ def test_source_checkout_is_found_from_a_checkout() -> None:
 
 
 def test_silero_vad_ships_in_the_package_and_can_be_pointed_elsewhere(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from acousticdiffusion.recognizer.silero import VAD_ENV, silero_model_path
+    from acousticdiffusion.recognizer.backends.embedded.silero import VAD_ENV, silero_model_path
 
     shipped = silero_model_path()
     assert shipped == models_dir() / "recognizer" / "silero-vad" / "silero_vad.onnx"

@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("acousticdiffusion.demo", "run the end-to-end demo (runtime + emulated ODAS + simulated robot) and write a report"),
     "field-demo": ("acousticdiffusion.field_demo", "the belief field alone: triangulate a caller from bearings while driving sideways"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
-    "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
+    "fit-recognizer": ("acousticdiffusion.recognizer.fit.cli", "fit the recognizer heads and thresholds, write a checkpoint"),
     "odas-emulate": ("acousticdiffusion.odas.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
     "synth": ("acousticdiffusion.dataset.synth_cli", "synthesize a train or val split of training windows (sharded, resumable)"),
     "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),

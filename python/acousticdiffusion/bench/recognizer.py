@@ -43,7 +43,7 @@ def _time(fn: Callable[[], Any], reps: int) -> float:
 
 def _test_windows(n: int, spec: Any) -> list:
     from acousticdiffusion.recognizer.canonicalize import canonicalize
-    from acousticdiffusion.recognizer.synth_sounds import music, noise
+    from acousticdiffusion.audiosynth.sounds import music, noise
 
     rng = np.random.default_rng(0)
     gens = (music, noise)
@@ -71,10 +71,10 @@ def bench_ast(args: argparse.Namespace) -> dict[str, Any]:
     import torch
     from transformers import ASTConfig, ASTForAudioClassification
 
-    from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, window_features
-    from acousticdiffusion.recognizer.ast_torch import build_heads, build_module
+    from acousticdiffusion.recognizer.backends.ast.features import AstFeatureSpec, window_features
+    from acousticdiffusion.recognizer.backends.ast.torch_backend import build_heads, build_module
     from acousticdiffusion.recognizer.canonicalize import WindowSpec
-    from acousticdiffusion.recognizer.export_onnx import export_module_onnx, quantize_dynamic_int8
+    from acousticdiffusion.recognizer.backends.ast.export import export_module_onnx, quantize_dynamic_int8
 
     torch.manual_seed(0)
     torch.set_num_threads(args.threads)

@@ -2,8 +2,10 @@
 
 The runtime path (canonicalization, per-track ring buffers, window scheduler, the embedded backend,
 the ONNX AST runner, role assignment) imports only numpy, soxr, onnxruntime and safetensors.
-The torch/transformers side (AST in torch, fitting the AST head, ONNX export) lives in
-``ast_torch``, ``fit_ast`` and ``export_onnx`` and is imported only when used.
+Backends live in ``backends/`` (``embedded``, ``ast``), fitting in ``fit/``; the torch/transformers
+side (AST in torch, fitting the AST head, ONNX export) is ``backends.ast.torch_backend``,
+``backends.ast.export`` and ``fit.ast``, imported only when used. Labelled audio comes from
+``acousticdiffusion.audiosynth``.
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import soxr
+
+from acousticdiffusion.resampling import resample
 
 
 @dataclass(frozen=True)
@@ -79,15 +80,6 @@ def downmix(audio: np.ndarray) -> np.ndarray:
     if a.ndim == 2:
         return a.mean(axis=1)
     raise ValueError(f"audio must have shape (n,) or (n, channels), got {a.shape}")
-
-
-def resample(audio: np.ndarray, from_rate: int, to_rate: int) -> np.ndarray:
-    """Band-limited resampling with soxr (HQ); a no-op when the rates match."""
-    if from_rate <= 0:
-        raise ValueError(f"sample rate must be > 0, got {from_rate}")
-    if from_rate == to_rate or audio.size == 0:
-        return audio
-    return soxr.resample(np.ascontiguousarray(audio, dtype=np.float64), from_rate, to_rate, quality="HQ")
 
 
 def canonicalize(audio: np.ndarray, sample_rate: int, spec: WindowSpec) -> CanonicalWindow:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acousticdiffusion.recognizer.backend import Backend
+from acousticdiffusion.recognizer.backends.base import Backend
 from acousticdiffusion.resources import models_dir
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
@@ -110,10 +110,10 @@ def load_recognizer(
     d = Path(checkpoint_dir) if checkpoint_dir is not None else default_checkpoint_dir()
     ckpt = RecognizerCheckpoint.load(d, backend=backend)
     if ckpt.backend == "embedded":
-        from acousticdiffusion.recognizer.embedded import EmbeddedBackend
+        from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedBackend
 
         return Recognizer(EmbeddedBackend(ckpt, threads=threads), ckpt)
-    from acousticdiffusion.recognizer.ast_onnx import AstOnnxBackend
+    from acousticdiffusion.recognizer.backends.ast.onnx_backend import AstOnnxBackend
 
     path = Path(onnx_path) if onnx_path is not None else d / "ast_recognizer.onnx"
     return Recognizer(AstOnnxBackend(ckpt, path, threads=threads), ckpt)

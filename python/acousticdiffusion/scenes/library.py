@@ -130,7 +130,7 @@ def hop_activity(x: np.ndarray, hop: int = HOP, sr: int = SAMPLE_RATE) -> npt.ND
 
 
 def _speech_clip(rng: np.random.Generator, n: int, distress: bool, female: bool, split: str) -> np.ndarray:
-    from acousticdiffusion.recognizer.synth_speech import draw_utterance, speak
+    from acousticdiffusion.audiosynth.speech import draw_utterance, speak
 
     phrase_split = "fit" if split == "train" else "heldout"
     voices = FEMALE_VOICES if female else MALE_VOICES
@@ -146,7 +146,7 @@ def _speech_clip(rng: np.random.Generator, n: int, distress: bool, female: bool,
 
 
 def _synth_clip(rng: np.random.Generator, cls: str, n: int, split: str) -> np.ndarray:
-    from acousticdiffusion.recognizer.synth_sounds import GENERATORS
+    from acousticdiffusion.audiosynth.sounds import GENERATORS
 
     if cls in CALLER_CLASSES:
         return _speech_clip(rng, n, True, cls == "caller_female", split)
@@ -165,8 +165,8 @@ def _fit_length(x: np.ndarray, n: int) -> np.ndarray:
 
 def _corpus_clips(cfg: LibraryConfig, split: str) -> dict[str, list[np.ndarray]]:
     """Clips from the local corpora the config points at, by class (resampled to 16 kHz, mono)."""
-    from acousticdiffusion.recognizer.canonicalize import resample
-    from acousticdiffusion.recognizer.corpora import read_audio
+    from acousticdiffusion.resampling import resample
+    from acousticdiffusion.audiosynth.corpora import read_audio
 
     out: dict[str, list[np.ndarray]] = {}
     files: dict[str, list[Path]] = {}

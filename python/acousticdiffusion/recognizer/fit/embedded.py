@@ -10,10 +10,10 @@ import numpy as np
 
 from acousticdiffusion.recognizer.canonicalize import WindowSpec, canonicalize
 from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint, Thresholds
-from acousticdiffusion.recognizer.embedded import EmbeddedFeatures, EmbeddedFeaturizer
-from acousticdiffusion.recognizer.embedded_features import LATENT_DIM, SPEECH_FEATURES
-from acousticdiffusion.recognizer.logistic import balanced_threshold, fit_logistic
-from acousticdiffusion.recognizer.synth import Clip
+from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedFeatures, EmbeddedFeaturizer
+from acousticdiffusion.recognizer.backends.embedded.features import LATENT_DIM, SPEECH_FEATURES
+from acousticdiffusion.recognizer.fit.logistic import balanced_threshold, fit_logistic
+from acousticdiffusion.audiosynth.labelled import Clip
 
 log = logging.getLogger(__name__)
 

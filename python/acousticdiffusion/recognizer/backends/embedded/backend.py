@@ -1,7 +1,7 @@
 """Embedded offline backend (the default): Silero VAD speech gate + weight-free 128-d latent.
 
 Nothing is downloaded: the VAD model (Silero, MIT) ships inside this package and runs with
-onnxruntime; the latent is computed in numpy (:mod:`embedded_features`); the fitted parts (speech
+onnxruntime; the latent is computed in numpy (:mod:`.features`); the fitted parts (speech
 calibration over pooled VAD statistics, latent standardization, the distress probe) come from the
 recognizer checkpoint.
 """
@@ -13,18 +13,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acousticdiffusion.recognizer import embedded_features as ef
-from acousticdiffusion.recognizer.backend import BackendOutput
+from acousticdiffusion.recognizer.backends.embedded import features as ef
+from acousticdiffusion.recognizer.backends.base import BackendOutput
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
-from acousticdiffusion.recognizer.silero import CHUNK, SileroVad
+from acousticdiffusion.recognizer.backends.embedded.silero import CHUNK, SileroVad
 
 TENSORS = ("speech_w", "speech_b", "latent_mean", "latent_std", "distress_w", "distress_b")
 
 
 @dataclass(frozen=True)
 class EmbeddedFeatures:
-    speech_stats: np.ndarray  # (batch, 3) pooled VAD statistics, see embedded_features.SPEECH_FEATURES
+    speech_stats: np.ndarray  # (batch, 3) pooled VAD statistics, see features.SPEECH_FEATURES
     latent_raw: np.ndarray  # (batch, 128) before standardization
 
 

@@ -36,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def collect_clips(args: argparse.Namespace) -> list:
-    from acousticdiffusion.recognizer import corpora
-    from acousticdiffusion.recognizer.synth import SynthSpec, synthesize
+    from acousticdiffusion.audiosynth import corpora
+    from acousticdiffusion.audiosynth.labelled import SynthSpec, synthesize
 
     clips = []
     if args.ravdess:
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     provenance = {"seed": args.seed, "sources": [s for s in ("ravdess", "librispeech", "esc50") if getattr(args, s)]
                   or ["synth"]}
     if args.backend == "embedded":
-        from acousticdiffusion.recognizer.fit_embedded import EmbeddedFitConfig, fit_embedded
+        from acousticdiffusion.recognizer.fit.embedded import EmbeddedFitConfig, fit_embedded
 
         ckpt = fit_embedded(clips, spec, beta=args.beta, cfg=EmbeddedFitConfig(threads=args.threads),
                             progress=True, provenance=provenance)
@@ -69,13 +69,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         if not args.ast_model:
             raise SystemExit("--backend ast needs --ast-model (a local AST directory or hub id)")
-        from acousticdiffusion.recognizer.fit_ast import AstFitConfig, fit_ast
+        from acousticdiffusion.recognizer.fit.ast import AstFitConfig, fit_ast
 
         ckpt = fit_ast(clips, args.ast_model, spec, beta=args.beta, cfg=AstFitConfig(epochs=args.epochs),
                        progress=True, provenance=provenance)
         ckpt.save(args.out)
         if args.export_onnx:
-            from acousticdiffusion.recognizer.export_onnx import export_ast_onnx
+            from acousticdiffusion.recognizer.backends.ast.export import export_ast_onnx
 
             export_ast_onnx(args.out, args.out / "ast_recognizer.onnx")
     log.info("wrote %s checkpoint to %s", args.backend, args.out)

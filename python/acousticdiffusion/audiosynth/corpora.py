@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acousticdiffusion.recognizer.synth import Clip
+from acousticdiffusion.audiosynth.labelled import Clip
 
 log = logging.getLogger(__name__)
 RAVDESS_FEARFUL = "06"

@@ -10,8 +10,8 @@ import numpy as np
 
 from acousticdiffusion.onnx_session import cpu_session
 
-from acousticdiffusion.recognizer.ast_features import AstFeatureSpec, window_features
-from acousticdiffusion.recognizer.backend import BackendOutput
+from acousticdiffusion.recognizer.backends.ast.features import AstFeatureSpec, window_features
+from acousticdiffusion.recognizer.backends.base import BackendOutput
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acousticdiffusion.recognizer.synth_sounds import GENERATORS, noise
-from acousticdiffusion.recognizer.synth_speech import draw_utterance, effort_tilt, speak
+from acousticdiffusion.audiosynth.sounds import GENERATORS, noise
+from acousticdiffusion.audiosynth.speech import draw_utterance, effort_tilt, speak
 
 log = logging.getLogger(__name__)
 

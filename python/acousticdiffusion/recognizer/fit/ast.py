@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from acousticdiffusion.recognizer.ast_labels import LABEL_MAP, SPEECH_FAMILY
+from acousticdiffusion.recognizer.backends.ast.labels import LABEL_MAP, SPEECH_FAMILY
 from acousticdiffusion.recognizer.canonicalize import WindowSpec, canonicalize
 from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint, Thresholds
-from acousticdiffusion.recognizer.logistic import balanced_threshold
-from acousticdiffusion.recognizer.synth import Clip
+from acousticdiffusion.recognizer.fit.logistic import balanced_threshold
+from acousticdiffusion.audiosynth.labelled import Clip
 
 log = logging.getLogger(__name__)
 
@@ -39,8 +39,8 @@ def fit_ast(clips: Sequence[Clip], model: str | Path, spec: WindowSpec | None = 
             provenance: dict | None = None) -> RecognizerCheckpoint:
     import torch
 
-    from acousticdiffusion.recognizer.ast_features import window_features
-    from acousticdiffusion.recognizer.ast_torch import build_heads, feature_spec_of, heads_state, load_ast
+    from acousticdiffusion.recognizer.backends.ast.features import window_features
+    from acousticdiffusion.recognizer.backends.ast.torch_backend import build_heads, feature_spec_of, heads_state, load_ast
 
     cfg = cfg or AstFitConfig()
     spec = spec or WindowSpec()

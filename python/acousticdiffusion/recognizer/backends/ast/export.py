@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from acousticdiffusion.recognizer.ast_onnx import OUTPUTS
+from acousticdiffusion.recognizer.backends.ast.onnx_backend import OUTPUTS
 from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint
 
 log = logging.getLogger(__name__)
@@ -38,7 +38,7 @@ def export_module_onnx(module: object, path: Path, max_length: int, num_mel_bins
 
 def export_ast_onnx(checkpoint_dir: str | Path, out: str | Path, model: str | Path | None = None) -> Path:
     """Export the AST recognizer of a checkpoint (its AST weights from ``model`` or options.model)."""
-    from acousticdiffusion.recognizer.ast_torch import AstTorchBackend
+    from acousticdiffusion.recognizer.backends.ast.torch_backend import AstTorchBackend
 
     ckpt = RecognizerCheckpoint.load(checkpoint_dir, backend="ast")
     be = AstTorchBackend(ckpt, model)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acousticdiffusion.recognizer.canonicalize import resample
+from acousticdiffusion.resampling import resample
 
 VOICES = {
     "fit": ("en-us+f3", "en+f2", "en+f4", "en-us+m3", "en+m1", "en+m3"),

@@ -1,6 +1,6 @@
 """AST backend in torch (paper path): frozen ASTForAudioClassification + fitted heads.
 
-torch and transformers are imported here only; the robot runtime uses :mod:`ast_onnx` instead.
+torch and transformers are imported here only; the robot runtime uses :mod:`.onnx_backend` instead.
 The module maps AST input features (batch, 1024, 128) to
 ``(speech_logit, distress_logit, latent, audioset_logits)``:
 
@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.recognizer.ast_features import AstFeatureSpec
-from acousticdiffusion.recognizer.ast_labels import AUDIOSET_CLASSES, SPEECH_FAMILY
-from acousticdiffusion.recognizer.backend import BackendOutput
+from acousticdiffusion.recognizer.backends.ast.features import AstFeatureSpec
+from acousticdiffusion.recognizer.backends.ast.labels import AUDIOSET_CLASSES, SPEECH_FAMILY
+from acousticdiffusion.recognizer.backends.base import BackendOutput
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
 
