@@ -18,9 +18,9 @@ from acousticdiffusion.dataset.shards import load_dataset
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, policy_inputs
 from acousticdiffusion.policy.diagnose import circular_mean, diagnose, end_bearings, seed_spread_deg, signed_deviation
-from acousticdiffusion.policy.export import export_onnx
-from acousticdiffusion.policy.network import PolicyNet
-from acousticdiffusion.policy.sampler import TorchBackend
+from acousticdiffusion.policy.training.export import export_onnx
+from acousticdiffusion.policy.training.network import PolicyNet
+from acousticdiffusion.policy.training.torch_backend import TorchBackend
 
 
 def test_signed_deviation_wraps_across_the_back() -> None:

@@ -11,8 +11,8 @@ from acousticdiffusion import cli
 from acousticdiffusion.dataset.shards import load_dataset
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, policy_inputs
-from acousticdiffusion.policy.export import export_onnx
-from acousticdiffusion.policy.network import PolicyNet
+from acousticdiffusion.policy.training.export import export_onnx
+from acousticdiffusion.policy.training.network import PolicyNet
 
 
 def test_evaluate_policy_reports_both_tables(tmp_path: Path) -> None:

@@ -10,9 +10,9 @@ import torch
 
 from acousticdiffusion.policy.align import align_heading
 from acousticdiffusion.policy.config import PolicyConfig
-from acousticdiffusion.policy.ema import Ema, ema_decay
-from acousticdiffusion.policy.encoders import DoaEncoder
-from acousticdiffusion.policy.network import PolicyNet
+from acousticdiffusion.policy.training.ema import Ema, ema_decay
+from acousticdiffusion.policy.training.encoders import DoaEncoder
+from acousticdiffusion.policy.training.network import PolicyNet
 from acousticdiffusion.policy.normalize import RangeNormalizer
 from acousticdiffusion.tomlconfig import ConfigError
 
@@ -113,7 +113,7 @@ def test_config_validation_names_the_field() -> None:
     with pytest.raises(ConfigError, match="`horizon` = 81"):
         PolicyConfig(horizon=81)
     assert PolicyConfig.from_dict(PolicyConfig().to_dict()) == PolicyConfig()
-    from acousticdiffusion.policy.train import TrainConfig
+    from acousticdiffusion.policy.training.train import TrainConfig
 
     with pytest.raises(ConfigError, match="`batch_size` = 0"):
         TrainConfig(batch_size=0)

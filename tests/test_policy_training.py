@@ -13,10 +13,11 @@ import numpy as np
 import torch
 from safetensors.torch import load_file
 
-from acousticdiffusion.policy.export import export_onnx, parity
+from acousticdiffusion.policy.training.export import export_onnx, parity
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy, PolicyMismatchError
-from acousticdiffusion.policy.sampler import TorchBackend, sample_paths
-from acousticdiffusion.policy.train import TrainConfig, latest_checkpoint, load_weights, train
+from acousticdiffusion.policy.sampler import sample_paths
+from acousticdiffusion.policy.training.torch_backend import TorchBackend
+from acousticdiffusion.policy.training.train import TrainConfig, latest_checkpoint, load_weights, train
 
 from test_policy_network import SMALL, random_split
 
@@ -93,7 +94,7 @@ import json, os, sys
 from pathlib import Path
 sys.path.insert(0, sys.argv[2])
 from test_policy_network import SMALL, random_split
-from acousticdiffusion.policy.train import TrainConfig, train
+from acousticdiffusion.policy.training.train import TrainConfig, train
 cfg = TrainConfig(steps=6, batch_size=8, lr=1e-3, warmup_steps=2, ckpt_every=6, val_every=3, threads=1)
 res = train(random_split(SMALL, 16), None, sys.argv[1], SMALL, cfg, progress=False)
 # one file per rank: both ranks printing to one stdout can interleave on a line

@@ -30,11 +30,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from acousticdiffusion.policy.align import align_heading
     from acousticdiffusion.policy.config import PolicyConfig
     from acousticdiffusion.policy.data import Stats
-    from acousticdiffusion.policy.export import example_inputs, export_onnx
-    from acousticdiffusion.policy.network import PolicyNet
+    from acousticdiffusion.policy.training.export import example_inputs, export_onnx
+    from acousticdiffusion.policy.training.network import PolicyNet
     from acousticdiffusion.policy.normalize import RangeNormalizer
     from acousticdiffusion.policy.onnx_runtime import WEIGHTS_FILE, OnnxPolicy
-    from acousticdiffusion.policy.sampler import TorchBackend, sample_paths
+    from acousticdiffusion.policy.sampler import sample_paths
+    from acousticdiffusion.policy.training.torch_backend import TorchBackend
     from acousticdiffusion.resources import resolve_model
 
     torch.set_num_threads(args.threads)

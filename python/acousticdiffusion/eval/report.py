@@ -6,7 +6,7 @@ from typing import Any
 
 from acousticdiffusion.eval.ablation import PAPER_T4
 from acousticdiffusion.eval.closed_loop import PAPER_T5
-from acousticdiffusion.policy.evaluate_cli import _fmt, tables_2_3
+from acousticdiffusion.policy.report import fmt_stat, tables_2_3
 
 T4_LABELS = {"full": "Full", "no_speech_prior": "No speech (prior)", "no_speech_zero": "No speech (zero)",
              "no_odas_prior": "No ODAS (prior)", "no_odas_zero": "No ODAS (zero)", "past_motion_only": "Past motion only",
@@ -27,8 +27,8 @@ def table4(t4: dict[str, Any]) -> list[str]:
              "| conditioning | bearing (deg) | paper | within 30 deg (%) | paper | roughness / expert |", "|---|---|---|---|---|---|"]
     for key, row in t4["rows"].items():
         (pb, pbs), (pw, pws) = PAPER_T4[key]
-        lines.append(f"| {T4_LABELS[key]} | {_fmt(row['bearing_error_deg'])} | {pb:.2f} ± {pbs:.2f} | "
-                     f"{_fmt(row['within_30deg_pct'])} | {pw:.2f} ± {pws:.2f} | {_fmt(row['roughness_vs_expert'])} |")
+        lines.append(f"| {T4_LABELS[key]} | {fmt_stat(row['bearing_error_deg'])} | {pb:.2f} ± {pbs:.2f} | "
+                     f"{fmt_stat(row['within_30deg_pct'])} | {pw:.2f} ± {pws:.2f} | {fmt_stat(row['roughness_vs_expert'])} |")
     return lines
 
 

@@ -1,7 +1,8 @@
 """The diffusion policy (paper Sec. III-C).
 
 Runtime-safe modules (numpy only): ``config``, ``schedule`` (noise schedule and DDIM sampler),
-``align`` (post-sampling heading alignment), ``normalize``, ``onnx_runtime``.
-Training modules (the ``train`` extra: torch, diffusers): ``encoders``, ``unet1d``, ``network``,
-``ema``, ``train``, ``export``. Importing this package imports neither torch nor diffusers.
+``sampler`` (the one sampling path of every backend), ``align`` (post-sampling heading alignment),
+``normalize``, ``data``, ``onnx_runtime``, the offline evaluation (``evaluate``, ``diagnose``,
+``report``). Training (the ``train`` extra: torch, diffusers) lives in ``policy.training``; importing
+this package imports neither torch nor diffusers. The commands are in ``acousticdiffusion.pipeline``.
 """

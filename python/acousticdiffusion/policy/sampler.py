@@ -1,8 +1,9 @@
-"""Sampling trajectories from a policy backend (torch or onnxruntime) with the numpy DDIM sampler.
+"""Sampling trajectories from a policy backend (onnxruntime, or torch in training) with the numpy DDIM sampler.
 
 A backend exposes ``condition(bev, doa, ego, latent) -> (cond, source)`` and
 ``denoise(sample, timestep, cond) -> output`` on float32 numpy arrays; everything else (input
-normalization, DDIM, unnormalization) is shared, so the torch and ONNX paths cannot drift apart.
+normalization, DDIM, unnormalization) is shared, so the torch and ONNX paths cannot drift apart. The
+torch backend is ``policy.training.torch_backend.TorchBackend``.
 """
 
 from __future__ import annotations
@@ -39,26 +40,3 @@ def sample_paths(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.Arr
 
     x = ddim_sample(denoise, noise, cfg.train_timesteps, steps or cfg.inference_steps, cfg.prediction, cfg.clip_sample)
     return stats.traj.unnormalize(x), source.astype(F32)
-
-
-class TorchBackend:
-    """A ``PolicyNet`` behind the numpy backend interface (training, validation, parity tests)."""
-
-    def __init__(self, net) -> None:  # type: ignore[no-untyped-def]
-        import torch
-
-        self.net = net.eval()
-        self.torch = torch
-        self.device = next(net.parameters()).device
-
-    def _in(self, a):  # type: ignore[no-untyped-def]
-        return self.torch.from_numpy(a).to(self.device)
-
-    def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
-        with self.torch.no_grad():
-            cond = self.net.condition(self._in(bev), self._in(doa), self._in(ego), self._in(latent))
-            return cond.cpu().numpy(), self.net.source(cond).cpu().numpy()
-
-    def denoise(self, sample, timestep, cond):  # type: ignore[no-untyped-def]
-        with self.torch.no_grad():
-            return self.net.denoise(self._in(sample), self._in(timestep), self._in(cond)).cpu().numpy()

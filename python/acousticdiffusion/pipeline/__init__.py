@@ -12,7 +12,8 @@ Each function is what the matching command runs (``synth``, ``train``, ``export`
     print(evaluate_policy([model], val)[str(model)]["table3"]["bearing_error_deg"])
 
 Importing this module imports neither torch nor transformers; ``train_policy`` and
-``export_policy`` need the ``train`` extra.
+``export_policy`` need the ``train`` extra. The package also holds the commands over this API
+(``train_cli``, ``export_cli``, ``evaluate_cli``, ``diagnose_cli``): the top of the training stack.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from acousticdiffusion.dataset.config import SynthConfig
     from acousticdiffusion.policy.config import PolicyConfig
-    from acousticdiffusion.policy.train import TrainConfig, TrainResult
+    from acousticdiffusion.policy.training.train import TrainConfig, TrainResult
 
 log = logging.getLogger(__name__)
 
@@ -64,9 +65,9 @@ def train_policy(data: PathLike, out: PathLike, val: PathLike | None = None, pol
     from acousticdiffusion.dataset.shards import load_dataset
     from acousticdiffusion.policy.config import PolicyConfig
     from acousticdiffusion.policy.data import policy_inputs
-    from acousticdiffusion.policy.train import TrainConfig
-    from acousticdiffusion.policy.train import train as train_loop
-    from acousticdiffusion.policy.validate import sampling_validator
+    from acousticdiffusion.policy.training.train import TrainConfig
+    from acousticdiffusion.policy.training.train import train as train_loop
+    from acousticdiffusion.policy.training.validate import sampling_validator
 
     pcfg = policy if policy is not None else PolicyConfig()
     tcfg = train if train is not None else TrainConfig()
@@ -102,8 +103,8 @@ class ExportedPolicy:
 def export_policy(run: PathLike, out: PathLike, weights: str = "ema") -> ExportedPolicy:
     """Export the latest checkpoint of training run ``run`` (or the checkpoint folder ``run``) to ONNX
     in ``out`` for the torch-free runtime. ``weights`` is ``ema`` or ``model``."""
-    from acousticdiffusion.policy.export import export_onnx
-    from acousticdiffusion.policy.train import latest_checkpoint, load_weights
+    from acousticdiffusion.policy.training.export import export_onnx
+    from acousticdiffusion.policy.training.train import latest_checkpoint, load_weights
 
     if weights not in ("ema", "model"):
         raise ValueError(f"weights = {weights!r}: must be 'ema' or 'model'")

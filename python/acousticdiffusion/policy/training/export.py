@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from acousticdiffusion import atomic
-from acousticdiffusion.policy.network import DenoiserGraph, EncoderGraph, PolicyNet
+from acousticdiffusion.policy.training.network import DenoiserGraph, EncoderGraph, PolicyNet
 from acousticdiffusion.policy.onnx_runtime import (
     DENOISER_FILE,
     ENCODER_FILE,

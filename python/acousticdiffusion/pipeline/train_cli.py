@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion.pipeline import train_policy
     from acousticdiffusion.policy.config import PolicyConfig
-    from acousticdiffusion.policy.train import TrainConfig
+    from acousticdiffusion.policy.training.train import TrainConfig
 
     pcfg = PolicyConfig.from_toml(args.config) if args.config else PolicyConfig()
     tcfg = TrainConfig.from_toml(args.config) if args.config else TrainConfig()

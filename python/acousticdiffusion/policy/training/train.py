@@ -24,8 +24,8 @@ from torch import nn
 from acousticdiffusion import atomic
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, check_split
-from acousticdiffusion.policy.ema import Ema
-from acousticdiffusion.policy.network import SOURCE_SCALE_M, PolicyNet
+from acousticdiffusion.policy.training.ema import Ema
+from acousticdiffusion.policy.training.network import SOURCE_SCALE_M, PolicyNet
 from acousticdiffusion.tomlconfig import ConfigError, load
 
 log = logging.getLogger(__name__)

@@ -6,8 +6,8 @@ import torch
 from torch import nn
 
 from acousticdiffusion.policy.config import PolicyConfig
-from acousticdiffusion.policy.encoders import Conditioner
-from acousticdiffusion.policy.unet1d import ConditionalUnet1D
+from acousticdiffusion.policy.training.encoders import Conditioner
+from acousticdiffusion.policy.training.unet1d import ConditionalUnet1D
 
 
 SOURCE_SCALE_M = 4.0

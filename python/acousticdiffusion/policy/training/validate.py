@@ -10,7 +10,8 @@ import numpy as np
 from acousticdiffusion.metrics import ade, endpoint_bearing_error
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
-from acousticdiffusion.policy.sampler import TorchBackend, sample_paths
+from acousticdiffusion.policy.sampler import sample_paths
+from acousticdiffusion.policy.training.torch_backend import TorchBackend
 
 
 def sampling_validator(val: dict[str, np.ndarray], has_caller: np.ndarray, limit: int,
