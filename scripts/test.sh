@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# All tests: Rust (cargo nextest, or cargo test where nextest is missing) and Python (pytest).
+# All tests: Rust (cargo nextest, or cargo test where nextest is missing), the import contracts
+# (lint-imports) and Python (pytest).
 # Extra arguments go to pytest.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
@@ -11,4 +12,6 @@ else
     cargo test --workspace --exclude acousticdiffusion-python --release
 fi
 cargo test --workspace --exclude acousticdiffusion-python --release --doc
+# Import contracts (pyproject.toml [tool.importlinter]): layers only point down, torch only where allowed.
+lint-imports --no-cache
 python -m pytest "$@"

@@ -27,7 +27,7 @@ from acousticdiffusion.runtime.runlog import (
     read_inputs,
 )
 from acousticdiffusion.runtime.timebase import TimeBase
-from acousticdiffusion.sim.follower import PathFollower, to_odom
+from acousticdiffusion.closedloop.follower import PathFollower, to_odom
 from acousticdiffusion.tomlconfig import ConfigError
 from acousticdiffusion.windows.builder import TrackView, WindowConfig, WindowInputs
 from acousticdiffusion.windows.observations import (

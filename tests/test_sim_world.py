@@ -11,7 +11,7 @@ from acousticdiffusion import _core
 from acousticdiffusion.scenes.scene import Obstacle
 from acousticdiffusion.sim.doa import OdasSim, SimSource, simulate
 from acousticdiffusion.sim.params import SimParams
-from acousticdiffusion.sim.world import ClosedLoopWorld, make_scene
+from acousticdiffusion.closedloop.world import ClosedLoopWorld, make_scene
 from synth_helpers import library, needs_espeak
 
 

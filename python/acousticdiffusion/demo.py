@@ -157,7 +157,7 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from acousticdiffusion.sim.follower import to_odom
+    from acousticdiffusion.closedloop.follower import to_odom
 
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), gridspec_kw={"width_ratios": [1.2, 1, 1.1]})
     ax = axes[0]

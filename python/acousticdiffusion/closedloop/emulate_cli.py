@@ -1,4 +1,5 @@
-"""``acousticdiffusion odas-emulate``: replay an ODAS capture to a listener, as ODAS would."""
+"""``acousticdiffusion odas-emulate``: replay an ODAS capture to a listener, as ODAS would, or (``--simulate
+SEED``) stream a simulated scene whose ODAS output follows a simulated robot driving the published paths."""
 
 from __future__ import annotations
 
@@ -43,9 +44,9 @@ def _simulate(args: argparse.Namespace, settings: EmulatorSettings) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.dataset.config import SynthConfig, default_config_path
     from acousticdiffusion.scenes.library import get_library
-    from acousticdiffusion.sim.follower import PathFollower
-    from acousticdiffusion.sim.robot import SimulatedRobot
-    from acousticdiffusion.sim.world import ClosedLoopWorld, make_scene
+    from acousticdiffusion.closedloop.follower import PathFollower
+    from acousticdiffusion.closedloop.robot import SimulatedRobot
+    from acousticdiffusion.closedloop.world import ClosedLoopWorld, make_scene
 
     cfg = SynthConfig.from_toml(default_config_path())
     library = get_library(cfg.library, "val")

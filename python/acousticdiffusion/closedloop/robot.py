@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion.odas.emulate import Hop
-from acousticdiffusion.sim.follower import PathFollower
-from acousticdiffusion.sim.world import ClosedLoopWorld
+from acousticdiffusion.closedloop.follower import PathFollower
+from acousticdiffusion.closedloop.world import ClosedLoopWorld
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ import numpy as np
 from acousticdiffusion.expert.potential import ExpertConfig
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.scenes.library import HOP, Library
-from acousticdiffusion.scenes.motion import robot_motion
+from acousticdiffusion.expert.motion import robot_motion
 from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.sim.doa import PHANTOM, SimSource, SimStream, simulate
 from acousticdiffusion.sim.geometry import array_directions

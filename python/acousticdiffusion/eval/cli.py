@@ -76,7 +76,7 @@ def closed_loop(model: Path, trials: int, duration_s: float, threads: int) -> tu
     from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
     from acousticdiffusion.runtime.planner import PolicyPlanner
     from acousticdiffusion.scenes.library import get_library
-    from acousticdiffusion.sim.world import make_scene
+    from acousticdiffusion.closedloop.world import make_scene
 
     cfg = SynthConfig.from_toml(default_config_path())
     lib = get_library(cfg.library, "val")

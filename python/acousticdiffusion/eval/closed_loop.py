@@ -24,8 +24,8 @@ from acousticdiffusion.runtime.core import Plan, RuntimeCore
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.scenes.library import Library
 from acousticdiffusion.scenes.scene import Scene
-from acousticdiffusion.sim.follower import FollowerConfig, PathFollower
-from acousticdiffusion.sim.world import ClosedLoopWorld
+from acousticdiffusion.closedloop.follower import FollowerConfig, PathFollower
+from acousticdiffusion.closedloop.world import ClosedLoopWorld
 from acousticdiffusion.windows.observations import OdomObs, ssl_from_event, sst_from_event
 
 

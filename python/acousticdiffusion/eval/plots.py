@@ -10,7 +10,7 @@ import numpy as np
 from acousticdiffusion import atomic
 from acousticdiffusion.eval.closed_loop import TrialResult
 from acousticdiffusion.scenes.scene import Scene
-from acousticdiffusion.sim.follower import to_odom
+from acousticdiffusion.closedloop.follower import to_odom
 from acousticdiffusion.windows import layout as L
 
 COLORS = {"acousticdiffusion": "tab:blue", "astar": "tab:orange", "rrtstar": "tab:green"}

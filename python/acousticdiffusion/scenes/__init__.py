@@ -1,2 +1,3 @@
-"""Scenes for synthetic training data: the seeded scene sampler, the source-audio library (with cached
-recognizer outputs) and the robot's motion before a window. See docs/dataset.md."""
+"""Scenes for synthetic training data: the seeded scene sampler (``scene``) and the source-audio
+library with cached recognizer outputs (``library``). The robot's motion before a window is the
+expert's (``expert.motion``). See docs/dataset.md."""

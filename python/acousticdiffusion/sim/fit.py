@@ -31,12 +31,18 @@ from acousticdiffusion.odas.link_config import ARRAY_FRAME
 from acousticdiffusion.sim.doa import SimSource, simulate
 from acousticdiffusion.sim.odas_format import ssl_messages, sst_messages
 from acousticdiffusion.sim.params import SimParams
-from acousticdiffusion.sim.stats import TruthSource, stream_stats, truth_from_json
+from acousticdiffusion.sim.report import RotationTrace, write_report
+from acousticdiffusion.sim.stats import (
+    CAPTURES,
+    ROTATING,
+    STATIC,
+    TruthSource,
+    rotation_error_series,
+    stream_stats,
+    truth_from_json,
+)
 
 log = logging.getLogger(__name__)
-CAPTURES = ("caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller")
-STATIC = ("caller_only", "caller_vs_phone", "caller_vs_speaker")
-ROTATING = "rotating_caller"
 FIT_SEED = 20261213
 # statistic -> (absolute tolerance between real and the simulated mean, unit)
 TOLERANCES: dict[str, tuple[float, str]] = {
@@ -169,20 +175,6 @@ def moment_fit(real: dict[str, dict[str, Any]], classes: dict[str, list[str]], b
     )
 
 
-def _rot_error_series(sst: dict[str, np.ndarray], truth: list[TruthSource]) -> np.ndarray:
-    """Per hop: azimuth error (deg) of the live track nearest the truth, NaN where none."""
-    az = np.degrees(np.asarray(sst["azimuth"]))
-    ids = np.asarray(sst["id"])
-    tz = np.degrees(truth[0].az)[: ids.shape[0]]
-    d = (az - tz[:, None] + 180.0) % 360.0 - 180.0
-    d = np.where(ids != 0, d, np.nan)
-    with np.errstate(all="ignore"):
-        best = np.nanargmin(np.where(np.isnan(d), np.inf, np.abs(d)), axis=1)
-    out = d[np.arange(d.shape[0]), best]
-    out[(ids == 0).all(axis=1)] = np.nan
-    return out
-
-
 def grid_fit(real_raw: dict[str, Any], real: dict[str, dict[str, Any]], params: SimParams, seeds: int = 3) -> tuple[SimParams, dict[str, Any]]:
     """Probation window on the birth delays, then tracker gains on the rotating capture."""
     target_birth = float(np.mean(sum((real[n]["birth_delay_s"] for n in CAPTURES), [])))
@@ -201,7 +193,7 @@ def grid_fit(real_raw: dict[str, Any], real: dict[str, dict[str, Any]], params: 
     assert best is not None
     params = best[1]
     _ssl, sst_r, truth = real_raw[ROTATING]
-    real_series = _rot_error_series(sst_r, truth)
+    real_series = rotation_error_series(sst_r, truth)
     grid = []
     best2: tuple[float, SimParams] | None = None
     for alpha in (0.002, 0.005, 0.01, 0.02, 0.04, 0.08, 0.15):
@@ -210,7 +202,7 @@ def grid_fit(real_raw: dict[str, Any], real: dict[str, dict[str, Any]], params: 
             costs = []
             for k in range(seeds):
                 _s, sst = simulate_capture(truth, p, FIT_SEED + 7 + 100 * k)
-                sim_series = _rot_error_series(sst, truth)
+                sim_series = rotation_error_series(sst, truth)
                 both = ~np.isnan(real_series) & ~np.isnan(sim_series)
                 costs.append(float(np.mean(np.abs(sim_series[both] - real_series[both]))) if both.sum() > 100 else 1e9)
             c = float(np.mean(costs))
@@ -254,8 +246,9 @@ def run_fit(captures: Path | None, docs: Path | None, seeds: int) -> dict[str, A
     fit = {"params": dataclasses.asdict(params), "statistics": table, "seeds": seeds, "grid": grid,
            "captures": list(CAPTURES)}
     atomic.write_json(docs / "simulator_fit.json", fit)
-    from acousticdiffusion.sim.report import write_report
-
-    write_report(docs, fit, real, sim_stats, real_raw, params)
+    _ssl, sst_r, truth = real_raw[ROTATING]
+    rotation = RotationTrace(rotation_error_series(sst_r, truth),
+                             rotation_error_series(simulate_capture(truth, params, 4242)[1], truth), truth[0].active)
+    write_report(docs, fit, real, sim_stats, rotation)
     log.info("fit written to %s; %d/%d statistics within tolerance", docs, sum(r["within"] for r in table.values()), len(table))
     return fit

@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from acousticdiffusion import atomic
-from acousticdiffusion.sim.params import SimParams
-from acousticdiffusion.sim.stats import HOP_S
+from acousticdiffusion.sim.stats import CAPTURES, HOP_S, ROTATING, STATIC
+
+
+@dataclasses.dataclass(frozen=True)
+class RotationTrace:
+    """``rotating_caller`` per hop: the track error of the real capture and of one simulated run (deg,
+    NaN where no track is live), and whether the caller speaks."""
+
+    real_err_deg: np.ndarray
+    sim_err_deg: np.ndarray
+    speaking: np.ndarray
 
 HOW = {
     "ssl_detect_prob": "share of a sounding source's hops with a potential within 10 deg (speech sources)",
@@ -39,19 +49,11 @@ HOW = {
 }
 
 
-def _plots(docs: Path, real: dict[str, Any], sim: list[dict[str, dict[str, Any]]], real_raw: dict[str, Any], params: SimParams) -> list[str]:
+def _plots(docs: Path, real: dict[str, Any], sim: list[dict[str, dict[str, Any]]], rotation: RotationTrace) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from acousticdiffusion.sim.fit import (
-        CAPTURES,
-        ROTATING,
-        STATIC,
-        _rot_error_series,
-        simulate_capture,
-    )
 
     img = docs / "img"
     names = []
@@ -108,12 +110,10 @@ def _plots(docs: Path, real: dict[str, Any], sim: list[dict[str, dict[str, Any]]
     ax[0].set_xticks(x, labels, fontsize=8)
     ax[0].legend()
     ax[0].set_title("duplicate and phantom rates")
-    _ssl, sst, truth = real_raw[ROTATING]
-    t = np.arange(len(sst["timestamp"])) * HOP_S
-    ax[1].plot(t, _rot_error_series(sst, truth), label="real ODAS", lw=1.5)
-    _s2, sst2 = simulate_capture(truth, params, 4242)
-    ax[1].plot(t, _rot_error_series(sst2, truth), label="simulated", lw=1.0)
-    for on, off in zip(*[np.nonzero(np.diff(truth[0].active.astype(int)) == d)[0] * HOP_S for d in (1, -1)]):
+    t = np.arange(rotation.real_err_deg.shape[0]) * HOP_S
+    ax[1].plot(t, rotation.real_err_deg, label="real ODAS", lw=1.5)
+    ax[1].plot(t, rotation.sim_err_deg, label="simulated", lw=1.0)
+    for on, off in zip(*[np.nonzero(np.diff(rotation.speaking.astype(int)) == d)[0] * HOP_S for d in (1, -1)]):
         ax[1].axvspan(on, off, color="0.9", zorder=0)
     ax[1].set_title("rotating_caller: track error (grey: caller speaking)")
     ax[1].set_xlabel("s")
@@ -127,8 +127,9 @@ def _plots(docs: Path, real: dict[str, Any], sim: list[dict[str, dict[str, Any]]
 
 
 def write_report(docs: Path, fit: dict[str, Any], real: dict[str, Any], sim: list[dict[str, dict[str, Any]]],
-                 real_raw: dict[str, Any], params: SimParams) -> Path:
-    plots = _plots(docs, real, sim, real_raw, params)
+                 rotation: RotationTrace) -> Path:
+    """Write docs/simulator.md and its plots from the fit's results (nothing is recomputed here)."""
+    plots = _plots(docs, real, sim, rotation)
     rows = []
     for k, v in fit["params"].items():
         if k in HOW:
@@ -139,8 +140,6 @@ def write_report(docs: Path, fit: dict[str, Any], real: dict[str, Any], sim: lis
         stats.append(f"| {k} | {r['real']} | {r['sim_mean']} | {r['sim_min']} .. {r['sim_max']} | {r['tolerance']} {r['unit']} | "
                      f"{'yes' if r['within'] else '**no**'} |")
     n_ok = sum(r["within"] for r in fit["statistics"].values())
-    from acousticdiffusion.sim.fit import STATIC
-
     med = [m for c in STATIC for m in real[c]["track_median_err_deg"]]
     biases = ", ".join(f"{m:+.1f}" for m in med)
     bias_mean = float(np.mean(med)) if med else float("nan")

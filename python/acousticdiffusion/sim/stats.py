@@ -26,6 +26,9 @@ import numpy.typing as npt
 
 F64 = npt.NDArray[np.float64]
 HOP_S = 128 / 16000
+CAPTURES = ("caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller")  # the real captures fitted
+STATIC = ("caller_only", "caller_vs_phone", "caller_vs_speaker")
+ROTATING = "rotating_caller"
 NEAR_VERTICAL_DEG = 70.0
 MIN_ACTIVITY = 0.5
 MIN_ENERGY = 0.15
@@ -195,4 +198,18 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
     out["ssl_idle_energy"] = e[idle].ravel().tolist()
     out["ssl_idle_high_elev_frac"] = float(np.mean(s_el[idle] >= 50.0)) if idle.any() else float("nan")
     out["ssl_near_vertical_pot_frac"] = float(np.mean((s_el >= NEAR_VERTICAL_DEG) & (e >= MIN_ENERGY)))
+    return out
+
+
+def rotation_error_series(sst: dict[str, np.ndarray], truth: list[TruthSource]) -> np.ndarray:
+    """Per hop: azimuth error (deg) of the live track nearest the truth, NaN where none."""
+    az = np.degrees(np.asarray(sst["azimuth"]))
+    ids = np.asarray(sst["id"])
+    tz = np.degrees(truth[0].az)[: ids.shape[0]]
+    d = (az - tz[:, None] + 180.0) % 360.0 - 180.0
+    d = np.where(ids != 0, d, np.nan)
+    with np.errstate(all="ignore"):
+        best = np.nanargmin(np.where(np.isnan(d), np.inf, np.abs(d)), axis=1)
+    out = d[np.arange(d.shape[0]), best]
+    out[(ids == 0).all(axis=1)] = np.nan
     return out
