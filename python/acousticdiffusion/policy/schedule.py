@@ -4,7 +4,7 @@ It reproduces diffusers' ``DDPMScheduler`` / ``DDIMScheduler`` with ``beta_sched
 "squaredcos_cap_v2"``, ``timestep_spacing = "leading"``, ``steps_offset = 0``,
 ``set_alpha_to_one = True``, ``eta = 0``: the predicted x0 is clipped to [-1, 1] but the direction
 term keeps the raw predicted epsilon (as diffusers does; re-deriving epsilon from the clipped x0
-changes the result by order 1). ``tests/test_policy_schedule.py`` checks both against diffusers.
+changes the result by order 1). ``tests/policy/test_schedule.py`` checks both against diffusers.
 """
 
 from __future__ import annotations

@@ -198,7 +198,7 @@ real room, robot noise or real voices.
 ## Simulated vs real ({fit['seeds']} simulated runs of each capture scene, same truth)
 
 {n_ok} of {len(fit['statistics'])} statistics are within their tolerance of the real value. "range" is
-min .. max of the simulated runs; `tests/test_synth_sim.py` checks that the median of 8 fresh runs
+min .. max of the simulated runs; `tests/sim/test_doa.py` checks that the median of 8 fresh runs
 (other seeds) lies between the published 10th and 90th percentiles of the runs.
 
 | statistic | real | simulated mean | range | tolerance | within |

@@ -20,7 +20,7 @@ from acousticdiffusion.sim.odas_format import separated_hops, ssl_message, ssl_m
 from acousticdiffusion.sim.params import SimParams
 from acousticdiffusion.sim.stats import stream_stats, truth_from_json
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FIT_JSON = REPO / "docs" / "simulator_fit.json"
 CAPTURES = default_captures_dir()
 needs_captures = pytest.mark.skipif(not (CAPTURES / "caller_only" / "sst.json").is_file(),

@@ -19,7 +19,8 @@ from acousticdiffusion.policy.sampler import sample_paths
 from acousticdiffusion.policy.training.torch_backend import TorchBackend
 from acousticdiffusion.policy.training.train import TrainConfig, latest_checkpoint, load_weights, train
 
-from test_policy_network import SMALL, random_split
+import policy_helpers
+from policy_helpers import SMALL, random_split
 
 FAST = TrainConfig(steps=40, batch_size=8, lr=2e-3, warmup_steps=5, ckpt_every=10, val_every=20, threads=1)
 
@@ -93,7 +94,7 @@ DDP_SCRIPT = """
 import json, os, sys
 from pathlib import Path
 sys.path.insert(0, sys.argv[2])
-from test_policy_network import SMALL, random_split
+from policy_helpers import SMALL, random_split
 from acousticdiffusion.policy.training.train import TrainConfig, train
 cfg = TrainConfig(steps=6, batch_size=8, lr=1e-3, warmup_steps=2, ckpt_every=6, val_every=3, threads=1)
 res = train(random_split(SMALL, 16), None, sys.argv[1], SMALL, cfg, progress=False)
@@ -110,7 +111,7 @@ def test_data_parallel_training_with_two_gloo_processes(tmp_path: Path) -> None:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", str(script),
-         str(tmp_path / "out"), str(Path(__file__).parent), str(ranks)],
+         str(tmp_path / "out"), str(Path(policy_helpers.__file__).parent), str(ranks)],
         capture_output=True, text=True, env=env, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]

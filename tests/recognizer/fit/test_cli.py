@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from acousticdiffusion.recognizer import RecognizerCheckpoint, corpora, fit_cli, load_recognizer
+from acousticdiffusion.audiosynth import corpora
+from acousticdiffusion.recognizer import RecognizerCheckpoint, load_recognizer
+from acousticdiffusion.recognizer.fit import cli as fit_cli
 from acousticdiffusion.audiosynth.labelled import SynthSpec, synthesize
 from acousticdiffusion.audiosynth.speech import espeak_available
 
