@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion import atomic
+from acousticdiffusion.angles import wrap
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +113,7 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _bearing_to(pose: list[float], x: float, y: float) -> float:
-    return math.remainder(math.atan2(y - pose[1], x - pose[0]) - pose[2], 2 * math.pi)
+    return wrap(math.atan2(y - pose[1], x - pose[0]) - pose[2])
 
 
 def report(out: Path, run_dir: Path) -> dict[str, Any]:
@@ -131,7 +132,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
             continue
         end = p["path"][-1]
         moved = math.hypot(*end) >= 0.05
-        err = abs(math.degrees(math.remainder(math.atan2(end[1], end[0]) - _bearing_to(p["pose"], callers[0]["x"], callers[0]["y"]), 2 * math.pi))) if moved else 180.0
+        err = abs(math.degrees(wrap(math.atan2(end[1], end[0]) - _bearing_to(p["pose"], callers[0]["x"], callers[0]["y"])))) if moved else 180.0
         rows.append((p["t"], err))
     dist = np.hypot(poses[:, 1] - callers[0]["x"], poses[:, 2] - callers[0]["y"]) if callers else np.zeros(len(poses))
     errs = np.array([e for _, e in rows])

@@ -10,11 +10,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-
-def wrap(angle: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Wrap to (-pi, pi]."""
-    a = np.asarray(angle, dtype=np.float64)
-    return -np.remainder(-a + math.pi, 2 * math.pi) + math.pi
+from acousticdiffusion.angles import wrap
 
 
 def endpoint_bearing_error(paths: npt.ArrayLike, targets: npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import acousticdiffusion._core as core
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odas import ARRAY_FRAME, OdasConfig, default_captures_dir, read_capture
 
 SCENES = ["caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller"]
@@ -90,15 +91,11 @@ def test_values_equal_pythons_json() -> None:
     np.testing.assert_array_equal(sst.id, [[s["id"] for s in o["src"]] for o in objs])
 
 
-def _wrap_deg(a: np.ndarray) -> np.ndarray:
-    return (a + 180.0) % 360.0 - 180.0
-
-
 def test_caller_only_tracks_lie_on_the_caller() -> None:
     sst = read_capture(ROOT / "caller_only", ARRAY_FRAME).sst
     assert sst is not None
     occupied = sst.id != 0
-    err = _wrap_deg(np.degrees(sst.azimuth[occupied]) - 60.0)
+    err = wrap(np.degrees(sst.azimuth[occupied]) - 60.0, 360.0)
     assert occupied.sum() == 1160  # README: 1160 track-hops
     assert (np.abs(err) <= 10.0).mean() >= 0.95
 
@@ -108,7 +105,7 @@ def test_paper_extrinsic_turns_bearings_by_180_degrees() -> None:
     base = read_capture(ROOT / "caller_vs_speaker", OdasConfig()).sst
     assert arr is not None and base is not None
     occ = arr.id != 0
-    d = _wrap_deg(np.degrees(base.azimuth[occ] - arr.azimuth[occ]) - 180.0)
+    d = wrap(np.degrees(base.azimuth[occ] - arr.azimuth[occ]) - 180.0, 360.0)
     assert np.abs(d).max() < 1e-9
     np.testing.assert_allclose(base.elevation[occ], arr.elevation[occ], atol=1e-12)
     # The duplicate track 9 sits near 47 deg elevation: not near-vertical at the 70 deg default,

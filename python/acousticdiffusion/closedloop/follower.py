@@ -13,6 +13,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
+
 F64 = npt.NDArray[np.float64]
 
 
@@ -68,7 +70,7 @@ class PathFollower:
             return 0.0, 0.0
         ahead = np.nonzero(d[self._progress:] >= cfg.lookahead_m)[0]
         tx, ty = self.path[self._progress + ahead[0]] if ahead.size else end
-        err = math.remainder(math.atan2(ty - y, tx - x) - yaw, 2 * math.pi)
+        err = wrap(math.atan2(ty - y, tx - x) - yaw)
         w = max(-cfg.w_max, min(cfg.w_max, cfg.k_heading * err))
         v = cfg.v_max * max(0.0, math.cos(err)) * min(1.0, to_end / cfg.lookahead_m)
         return (v if abs(err) < math.pi / 2 else 0.0), w

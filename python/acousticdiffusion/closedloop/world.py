@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.dataset.config import SynthConfig
 from acousticdiffusion.dataset.episode import (
     RECOGNITION_DELAY_S,
@@ -82,7 +83,7 @@ class ClosedLoopWorld:
             self.blocked_hops += 1
             nx, ny = x, y
         self.distance_m += math.hypot(nx - x, ny - y)
-        self.pose = (nx, ny, math.remainder(yaw + w * self.hop_s, 2 * math.pi))
+        self.pose = (nx, ny, wrap(yaw + w * self.hop_s))
 
     def advance(self, n_hops: int, command: Command) -> WorldChunk:
         if n_hops < 1:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion import _core
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.dataset.config import SynthConfig
 from acousticdiffusion.metrics import windowed_error
 from acousticdiffusion.runtime.core import Plan, RuntimeCore
@@ -70,7 +71,7 @@ def plan_error_deg(plan: Plan, caller_xy: tuple[float, float]) -> float:
     x, y, yaw = plan.pose
     target = math.atan2(caller_xy[1] - y, caller_xy[0] - x) - yaw
     h = plan.heading
-    return abs(math.degrees(math.remainder((0.0 if h is None else h) - target, 2 * math.pi)))
+    return abs(math.degrees(wrap((0.0 if h is None else h) - target)))
 
 
 def compute_ms(plan: Plan) -> float:

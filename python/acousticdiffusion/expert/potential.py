@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.scenes.scene import Obstacle, Scene, SceneSource
 from acousticdiffusion.tomlconfig import load
 
@@ -80,7 +81,7 @@ def command(cfg: ExpertConfig, pose: tuple[float, float, float], target: tuple[f
             mag = cfg.k_rep * (1.0 / ds - 1.0 / cfg.rep_radius_m) / ds
             fx += mag * ox / dc
             fy += mag * oy / dc
-    err = math.remainder(math.atan2(fy, fx) - yaw, 2 * math.pi)
+    err = wrap(math.atan2(fy, fx) - yaw)
     w = max(-cfg.w_max, min(cfg.w_max, cfg.k_heading * err))
     speed = cfg.v_max * min(1.0, (d - cfg.stop_radius_m) / max(cfg.slow_radius_m - cfg.stop_radius_m, 1e-6))
     v = max(0.0, speed * math.cos(err)) if abs(err) < math.pi / 2 else 0.0
@@ -94,7 +95,7 @@ def step(pose: tuple[float, float, float], v: float, w: float, dt: float, subste
         x += v * math.cos(yaw) * h
         y += v * math.sin(yaw) * h
         yaw += w * h
-    return x, y, math.remainder(yaw, 2 * math.pi)
+    return x, y, wrap(yaw)
 
 
 def rollout(cfg: ExpertConfig, pose: tuple[float, float, float], target: tuple[float, float] | None,

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from acousticdiffusion.metrics import wrap
+from acousticdiffusion.angles import wrap
 
 
 def path_heading(path: npt.NDArray[np.floating], min_distance: float = 0.05) -> float | None:

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acousticdiffusion import metrics as M
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.policy.data import policy_inputs
 from acousticdiffusion.policy.evaluate import sample_split
 from acousticdiffusion.policy.sampler import Backend
@@ -29,8 +30,8 @@ def end_bearings(paths: npt.ArrayLike) -> F64:
 
 
 def signed_deviation(bearing: npt.ArrayLike, target: npt.ArrayLike) -> F64:
-    """Bearing minus the bearing of the target positions (N, 2), wrapped to (-pi, pi]."""
-    return M.wrap(np.asarray(bearing, dtype=np.float64) - M.bearing_of(target))
+    """Bearing minus the bearing of the target positions (N, 2), wrapped to [-pi, pi]."""
+    return wrap(np.asarray(bearing, dtype=np.float64) - M.bearing_of(target))
 
 
 def circular_mean(angles: npt.ArrayLike, axis: int = 0) -> F64:
@@ -42,7 +43,7 @@ def seed_spread_deg(angles: npt.ArrayLike) -> float:
     a = np.asarray(angles, dtype=np.float64)
     if a.ndim != 2 or a.shape[0] < 2:
         raise ValueError(f"seed_spread_deg needs (seeds >= 2, windows) bearings, got shape {a.shape}")
-    return float(np.degrees(np.abs(M.wrap(a - circular_mean(a)))).mean())
+    return float(np.degrees(np.abs(wrap(a - circular_mean(a)))).mean())
 
 
 def _score(dev: F64) -> dict[str, float]:

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.windows.assembler import OdomHistory
 from acousticdiffusion.windows.observations import RecognitionObs, SstObs
 
@@ -71,7 +72,7 @@ class TrackContinuity:
         for tid, b in here.items():
             if tid in self._latest or tid not in accepted or not self._ended:
                 continue
-            d = np.array([abs(math.remainder(b - e.bearing, 2 * math.pi)) for e in self._ended])
+            d = np.array([abs(wrap(b - e.bearing)) for e in self._ended])
             j = int(np.argmin(d))
             if d[j] <= self.within_rad:
                 e = self._ended.pop(j)

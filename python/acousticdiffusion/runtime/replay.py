@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odas.captures import read_capture
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.runtime.core import Input, Plan, RuntimeCore
@@ -112,7 +113,7 @@ def caller_truth(folder: str | Path, odas: OdasConfig, odometry: Sequence[OdomOb
             if pose is None:
                 return None
             x, y, yaw = pose
-            return math.remainder(math.atan2(c["y"] - y, c["x"] - x) - yaw, 2 * math.pi)
+            return wrap(math.atan2(c["y"] - y, c["x"] - x) - yaw)
 
         return sim_bearing
     if c.get("trajectory"):
@@ -124,7 +125,7 @@ def caller_truth(folder: str | Path, odas: OdasConfig, odometry: Sequence[OdomOb
 
     def real_bearing(t: float) -> float | None:
         a = float(np.interp(t, ts, np.unwrap(az))) if ts.size > 1 else float(az[0])
-        return math.remainder(a + yaw, 2 * math.pi)
+        return wrap(a + yaw)
 
     return real_bearing
 
@@ -145,5 +146,5 @@ def tick_errors(plans: Sequence[Plan], truth: BearingFn, after_s: float = 3.0) -
         if i < 0 or b is None:
             continue
         h = live[i].heading
-        out.append(180.0 if h is None else abs(math.degrees(math.remainder(h - b, 2 * math.pi))))
+        out.append(180.0 if h is None else abs(math.degrees(wrap(h - b))))
     return np.asarray(out)

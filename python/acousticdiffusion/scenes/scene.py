@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.scenes.library import DISTRACTOR_CLASSES
 from acousticdiffusion.tomlconfig import load
 
@@ -128,7 +129,7 @@ def _place(rng: np.random.Generator, cfg: SceneConfig, start: tuple[float, float
     """Position at a random bearing (kept ``min_separation`` from ``avoid`` bearings) and range; returns x, y, bearing."""
     for _ in range(100):
         b = float(rng.uniform(-math.pi, math.pi))
-        if all(abs(math.remainder(b - a, 2 * math.pi)) >= math.radians(cfg.min_separation_deg) for a in avoid):
+        if all(abs(wrap(b - a)) >= math.radians(cfg.min_separation_deg) for a in avoid):
             break
     r = float(rng.uniform(cfg.range_min_m, cfg.range_max_m))
     x0, y0, yaw = start

@@ -26,6 +26,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.sim.params import SimParams
 
 F64 = npt.NDArray[np.float64]
@@ -62,14 +63,6 @@ def unit(az: F64 | float, el: F64 | float) -> F64:
     az = np.asarray(az, dtype=np.float64)
     el = np.asarray(el, dtype=np.float64)
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1)
-
-
-def _wrap(a: F64 | float) -> F64:
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def _wrap1(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _unit1(az: float, el: float) -> tuple[float, float, float]:
@@ -266,11 +259,11 @@ class OdasSim:
                 else:
                     s = sources[t.source]
                     if detected[t.source, j]:
-                        innov = _wrap1(float(meas[t.source, j]) - t.est)
-                        t.est = _wrap1(t.est + p.track_alpha * innov + t.vel)
+                        innov = wrap(float(meas[t.source, j]) - t.est)
+                        t.est = wrap(t.est + p.track_alpha * innov + t.vel)
                         t.vel += p.track_beta * innov
                     else:
-                        t.est = _wrap1(t.est + t.vel)
+                        t.est = wrap(t.est + t.vel)
                         t.vel *= p.coast_decay
                     active = bool(s.active[j])
                     on_frac = p.duplicate_activity_frac if t.duplicate else p.activity_on_frac

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.scenes.scene import SceneSource
 
@@ -30,6 +31,6 @@ def array_directions(sources: Sequence[SceneSource], poses: npt.ArrayLike, odas:
     for i, s in enumerate(sources):
         dx, dy = s.x - ax, s.y - ay
         a = np.arctan2(dy, dx) - a_yaw
-        az[i] = (a + np.pi) % (2 * np.pi) - np.pi
+        az[i] = wrap(a)
         el[i] = np.arctan2(s.height - tz, np.hypot(dx, dy))
     return az, el

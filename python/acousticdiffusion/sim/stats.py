@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
+
 F64 = npt.NDArray[np.float64]
 HOP_S = 128 / 16000
 CAPTURES = ("caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller")  # the real captures fitted
@@ -60,12 +62,8 @@ def truth_from_json(path: str | Path, n_hops: int, timestamps: npt.NDArray[np.in
         act = np.zeros(t.shape, dtype=bool)
         for on, off in s["active_intervals_s"]:
             act |= (t >= on) & (t <= off)
-        out.append(TruthSource(s["name"], s["class"], (az + np.pi) % (2 * np.pi) - np.pi, el, act))
+        out.append(TruthSource(s["name"], s["class"], wrap(az), el, act))
     return out
-
-
-def _wrap_deg(a: F64) -> F64:
-    return (np.asarray(a) + 180.0) % 360.0 - 180.0
 
 
 def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: list[TruthSource]) -> dict[str, Any]:
@@ -84,7 +82,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
     errs = []
     for k in range(ids.shape[1]):
         ok = (ids[:, k] != 0) & (act[:, k] >= MIN_ACTIVITY) & (el[:, k] < NEAR_VERTICAL_DEG)
-        d = _wrap_deg(az[None, :, k] - tz)  # (K, N)
+        d = wrap(az[None, :, k] - tz, 360.0)  # (K, N)
         best = np.argmin(np.abs(d), axis=0)
         e = d[best, np.arange(n)]
         errs.append(e[ok])
@@ -98,7 +96,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
         t_az = az[m]
         t_el = el[m]
         med_el = float(np.median(t_el))
-        d = _wrap_deg(np.median(t_az) - np.degrees(np.array([s.az[h[hops[0]]] for s in truth])))
+        d = wrap(np.median(t_az) - np.degrees(np.array([s.az[h[hops[0]]] for s in truth])), 360.0)
         src = int(np.argmin(np.abs(d)))
         tracks.append({"id": tid, "first": int(hops[0]), "last": int(hops[-1]), "src": src, "median_el": med_el,
                        "censored": bool(hops[-1] >= n - 1), "act": act[m].tolist(), "hops": hops,
@@ -136,7 +134,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
         onset = int(before[-1]) + 1 if before.size else 0
         if a[t["first"]] or (t["first"] - onset) * HOP_S < 1.0:
             births.append((t["first"] - onset) * HOP_S)
-        t_err = _wrap_deg(t["az"] - np.degrees(truth[t["src"]].az[h[t["rows"]]]))
+        t_err = wrap(t["az"] - np.degrees(truth[t["src"]].az[h[t["rows"]]]), 360.0)
         t_on = np.asarray(t["act"]) >= MIN_ACTIVITY
         if t_on.sum() >= 10:
             per_track_med.append(float(np.median(t_err[t_on])))
@@ -174,7 +172,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
     any_on = sa.any(axis=0)
     top = np.argmax(e, axis=1)
     r = np.arange(len(hs))
-    d = _wrap_deg(s_az[r, top][None, :] - sz)
+    d = wrap(s_az[r, top][None, :] - sz, 360.0)
     d = np.where(sa, d, np.inf)
     best = np.argmin(np.abs(d), axis=0)
     top_err = d[best, r][any_on]
@@ -182,7 +180,7 @@ def stream_stats(ssl: dict[str, np.ndarray], sst: dict[str, np.ndarray], truth: 
     out["ssl_within10"] = float(np.mean(np.abs(top_err) <= 10.0)) if top_err.size else float("nan")
     near, det, peak = [], [], []
     for k, s in enumerate(truth):
-        dd = np.abs(_wrap_deg(s_az - sz[k][:, None]))  # (N, P)
+        dd = np.abs(wrap(s_az - sz[k][:, None], 360.0))  # (N, P)
         hit = dd <= 10.0
         on = sa[k]
         det.append(float(np.mean(hit[on].any(axis=1))) if on.any() else float("nan"))  # one entry per source
@@ -206,7 +204,7 @@ def rotation_error_series(sst: dict[str, np.ndarray], truth: list[TruthSource]) 
     az = np.degrees(np.asarray(sst["azimuth"]))
     ids = np.asarray(sst["id"])
     tz = np.degrees(truth[0].az)[: ids.shape[0]]
-    d = (az - tz[:, None] + 180.0) % 360.0 - 180.0
+    d = wrap(az - tz[:, None], 360.0)
     d = np.where(ids != 0, d, np.nan)
     with np.errstate(all="ignore"):
         best = np.nanargmin(np.where(np.isnan(d), np.inf, np.abs(d)), axis=1)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.field import ATTRACT, NEUTRAL, FieldConfig
 from acousticdiffusion.recognizer.roles import Role, assign_roles
 from acousticdiffusion.tomlconfig import load
@@ -28,27 +29,28 @@ from acousticdiffusion.windows.assembler import TickObs
 F32 = npt.NDArray[np.float32]
 
 
+_FIELD = FieldConfig()  # the window field's defaults are the field's own, not copies of them
+
+
 @dataclasses.dataclass(frozen=True)
 class WindowConfig:
-    """TOML table ``[windows]``: the window field (other field settings keep FieldConfig defaults)."""
+    """TOML table ``[windows]``: the window field. Every default is ``FieldConfig``'s; the grid is the
+    layout's (``BEV_SIZE`` x ``BEV_RESOLUTION``) and other field settings keep ``FieldConfig`` defaults."""
 
-    half_life_s: float = 8.0
-    kappa_min: float = 8.0
-    kappa_max: float = 130.0
-    strength_floor: float = 0.1
-    effective_sample_factor: float = 0.5
-    min_range: float = 0.3
-    max_range: float = 12.0
+    half_life_s: float = _FIELD.half_life_s
+    kappa_min: float = _FIELD.kappa_min
+    kappa_max: float = _FIELD.kappa_max
+    strength_floor: float = _FIELD.strength_floor
+    effective_sample_factor: float = _FIELD.effective_sample_factor
+    min_range: float = _FIELD.min_range
+    max_range: float = _FIELD.max_range
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "windows") -> WindowConfig:
         return load(cls, path, section)
 
     def field_config(self) -> FieldConfig:
-        return FieldConfig(size=L.BEV_SIZE, resolution=L.BEV_RESOLUTION, half_life_s=self.half_life_s,
-                           kappa_min=self.kappa_min, kappa_max=self.kappa_max, strength_floor=self.strength_floor,
-                           effective_sample_factor=self.effective_sample_factor, min_range=self.min_range,
-                           max_range=self.max_range)
+        return dataclasses.replace(_FIELD, size=L.BEV_SIZE, resolution=L.BEV_RESOLUTION, **dataclasses.asdict(self))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,7 +80,7 @@ def _rel(p0: tuple[float, float, float], p1: tuple[float, float, float]) -> tupl
     """p1 in the frame of p0."""
     c, s = math.cos(p0[2]), math.sin(p0[2])
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-    return c * dx + s * dy, -s * dx + c * dy, math.remainder(p1[2] - p0[2], 2 * math.pi)
+    return c * dx + s * dy, -s * dx + c * dy, wrap(p1[2] - p0[2])
 
 
 class WindowBuilder:

@@ -104,8 +104,3 @@ def check_layout_version(found: object, where: str) -> None:
             f"{where}: window layout version {found!r} does not match this code's {LAYOUT_VERSION!r}; "
             "regenerate the data (acousticdiffusion synth) or use the matching code version"
         )
-
-
-def wrap_angle(a: float) -> float:
-    """Angle in [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
