@@ -88,7 +88,16 @@ def field_config_defaults() -> dict[str, float | int]: ...
 # --- odas --------------------------------------------------------------------------------------
 
 class OdasError(Exception):
-    """ODAS link error: bad config, unreadable capture or socket failure (odas::OdasError)."""
+    """ODAS link error (odas::OdasError): the base of the three variant classes below."""
+
+class OdasConfigError(OdasError, ValueError):
+    """An invalid ODAS config value or argument (odas::OdasError::Config)."""
+
+class OdasParseError(OdasError, ValueError):
+    """Malformed ODAS input (odas::OdasError::Parse, MessageTooLarge, Garbage, Truncated, Audio)."""
+
+class OdasIoError(OdasError, OSError):
+    """A file or socket error on the ODAS link (odas::OdasError::Io)."""
 
 # ``config`` dicts take the keys hop_size, sample_rate, max_message_bytes, extrinsic
 # (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy.

@@ -19,11 +19,9 @@ import importlib.resources
 import os
 from pathlib import Path
 
+from acousticdiffusion.errors import ModelNotFoundError
+
 MODELS_ENV = "AD_MODELS_DIR"
-
-
-class ModelNotFoundError(FileNotFoundError):
-    """A model reference names neither an existing folder nor a shipped model."""
 
 
 def package_dir() -> Path:

@@ -15,16 +15,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from acousticdiffusion.errors import ConfigError
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # Python 3.10 (e.g. JetPack 6 on a Jetson): the same parser, packaged as tomli
     import tomli as tomllib
 
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration file or value is invalid; the message names the key and the value."""
 
 
 def _coerce(where: str, key: str, value: Any, kind: Any) -> Any:

@@ -15,8 +15,8 @@ from acousticdiffusion.odas import (
     ErrorEvent,
     ListenerSettings,
     OdasLink,
-    SslEvent,
-    SstEvent,
+    SslObs,
+    SstObs,
     default_captures_dir,
 )
 from acousticdiffusion.odas.emulate import EmulatorSettings, ReplayCapture, emulate, split_messages
@@ -58,19 +58,19 @@ def test_every_message_once_in_order_across_a_reconnect() -> None:
         th.start()
 
         def complete(evs: list[object]) -> bool:
-            return (sum(isinstance(e, SstEvent) for e in evs) == 1501 and sum(isinstance(e, SslEvent) for e in evs) == 1501
+            return (sum(isinstance(e, SstObs) for e in evs) == 1501 and sum(isinstance(e, SslObs) for e in evs) == 1501
                     and sum(isinstance(e, AudioEvent) for e in evs) == 1501)
 
         events = drain(link, complete)
         th.join(10)
         assert result["report"].connections == 2  # type: ignore[attr-defined]
-        assert [e.timestamp for e in events if isinstance(e, SstEvent)] == list(range(1, 1502))
-        assert [e.timestamp for e in events if isinstance(e, SslEvent)] == list(range(1, 1502))
+        assert [e.timestamp for e in events if isinstance(e, SstObs)] == list(range(1, 1502))
+        assert [e.timestamp for e in events if isinstance(e, SslObs)] == list(range(1, 1502))
         assert not [e for e in events if isinstance(e, ErrorEvent)]
         ups = [e for e in events if isinstance(e, ConnectionEvent) and e.connected]
         assert sorted((e.stream, e.connection) for e in ups) == [(s, c) for s in ("separated", "ssl", "sst") for c in (1, 2)]
         # The audio of the first connection carries the slot ids of its own hop.
-        sst = {e.timestamp: e.id.tolist() for e in events if isinstance(e, SstEvent)}
+        sst = {e.timestamp: e.ids.tolist() for e in events if isinstance(e, SstObs)}
         audio = [e for e in events if isinstance(e, AudioEvent)]
         assert [a.timestamp for a in audio[:700]] == list(range(1, 701))
         assert all(a.track_ids is not None and a.track_ids.tolist() == sst[a.timestamp] for a in audio[:700])
@@ -95,8 +95,8 @@ def test_real_time_pacing() -> None:
         elapsed = time.monotonic() - t0
         assert report.hops == 50
         assert 49 * 0.008 * 0.9 <= elapsed < 2.0
-        events = drain(link, lambda evs: sum(isinstance(e, SstEvent) for e in evs) == 50)
-        assert [e.t for e in events if isinstance(e, SstEvent)][-1] == pytest.approx(50 * 0.008)
+        events = drain(link, lambda evs: sum(isinstance(e, SstObs) for e in evs) == 50)
+        assert [e.timestamp for e in events if isinstance(e, SstObs)][-1] == 50
 
 
 def test_emulator_fails_like_odas_when_nobody_listens() -> None:
@@ -133,6 +133,6 @@ def test_cli_odas_emulate() -> None:
                        "--sst-port", str(p["sst"]), "--separated-port", str(p["separated"])])
         assert rc == 0
         events = drain(link, lambda evs: sum(isinstance(e, AudioEvent) for e in evs) == 20)
-        assert [e.timestamp for e in events if isinstance(e, SstEvent)] == list(range(1, 21))
+        assert [e.timestamp for e in events if isinstance(e, SstObs)] == list(range(1, 21))
     assert cli.main(["odas-emulate", str(SCENE), "--sst-port", str(p["sst"]), "--ssl-port", "-1",
                      "--separated-port", "-1"]) == 1  # nobody listens any more

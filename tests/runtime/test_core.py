@@ -15,7 +15,7 @@ from acousticdiffusion.odas.emulate import EmulatorSettings, Hop
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.runtime import ros2
-from acousticdiffusion.runtime.config import RuntimeConfig
+from acousticdiffusion.runtime.config import LoopConfig, RuntimeConfig
 from acousticdiffusion.runtime.core import Health, RuntimeCore, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
 from acousticdiffusion.runtime.odometry import parse_line
@@ -30,14 +30,18 @@ from acousticdiffusion.runtime.timebase import TimeBase
 from acousticdiffusion.closedloop.follower import PathFollower, to_odom
 from acousticdiffusion.tomlconfig import ConfigError
 from acousticdiffusion.windows.builder import TrackView, WindowConfig, WindowInputs
-from acousticdiffusion.windows.observations import (
-    OdomObs,
-    RecognitionObs,
-    SslObs,
-    SstObs,
-)
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from runtime_helpers import assert_same_obs
+
+
+def make_core(planner, **loop) -> RuntimeCore:  # type: ignore[no-untyped-def]
+    """A core with the test's loop settings; early replanning only where a test asks for it."""
+    return RuntimeCore(planner, loop=LoopConfig(**{"replan_on_new_target": False, **loop}), windows=WindowConfig(),
+                       odas=OdasConfig(), speech_threshold=0.5, beta=0.6)
+
 
 HOP_S = 128 / 16000
 
@@ -95,13 +99,7 @@ def test_run_log_inputs_round_trip_exactly(tmp_path: Path) -> None:
     log.close()
     back = list(read_inputs(tmp_path))
     for a, b in zip(_inputs(), back):
-        assert type(a) is type(b)
-        for f in a.__dataclass_fields__:
-            va, vb = getattr(a, f), getattr(b, f)
-            if isinstance(va, np.ndarray):
-                assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=True), f
-            else:
-                assert va == vb, f
+        assert_same_obs(a, b)
 
 
 def test_run_log_never_appends_to_an_earlier_run(tmp_path: Path) -> None:
@@ -167,7 +165,7 @@ def _feed(core: RuntimeCore, t_end: float, start_ts: int = 1) -> list:
 
 def test_core_replans_every_period_holds_with_a_reason_and_resumes() -> None:
     planner = CountingPlanner()
-    core = RuntimeCore(planner, WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.5, seed=3)
+    core = make_core(planner, replan_period_s=0.5, seed=3)
     plans = _feed(core, 3.0)
     ts = [p.t for p in plans]
     assert len(plans) == 6 and np.allclose(np.diff(ts), 0.5)
@@ -182,7 +180,7 @@ def test_core_replans_every_period_holds_with_a_reason_and_resumes() -> None:
 
 
 def test_track_reset_forgets_recognitions_of_the_old_track_ids() -> None:
-    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6)
+    core = make_core(CountingPlanner())
     core.push(RecognitionObs(0.0, 4, 5.0, 0.9, np.zeros(128, np.float32)))
     assert core.online.assembler.recs.at(4, 1.0) is not None
     core.push(TrackReset())
@@ -211,9 +209,9 @@ def test_track_continuity_hands_a_recognition_to_the_same_voice_after_a_pause() 
 
 
 def test_core_plans_are_deterministic_in_the_seed_and_sequence() -> None:
-    a = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=1), 2.0)
-    b = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=1), 2.0)
-    c = _feed(RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, seed=2), 2.0)
+    a = _feed(make_core(CountingPlanner(), seed=1), 2.0)
+    b = _feed(make_core(CountingPlanner(), seed=1), 2.0)
+    c = _feed(make_core(CountingPlanner(), seed=2), 2.0)
     assert [p.path.tobytes() for p in a] == [p.path.tobytes() for p in b]
     assert [p.path.tobytes() for p in a] != [p.path.tobytes() for p in c]
 
@@ -237,8 +235,7 @@ def test_core_replans_early_when_the_preferred_track_changes(early: bool) -> Non
     lat = np.zeros(128, np.float32)
     calm, caller = RecognitionObs(0.0, 4, 5.0, 0.1, lat), RecognitionObs(0.0, 5, 5.0, 0.95, lat)
     switch = int(0.45 / HOP_S)
-    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=1.0,
-                       min_replan_s=0.3 if early else None)
+    core = make_core(CountingPlanner(), replan_period_s=1.0, replan_on_new_target=early, min_replan_s=0.3)
     plans = _feed_two(core, {1: calm, switch: dataclasses.replace(caller, t=switch * HOP_S)}, 2.5)
     t = np.array([p.t for p in plans])
     pref = [p.preferred_track for p in plans]
@@ -254,10 +251,12 @@ def test_core_replans_early_when_the_preferred_track_changes(early: bool) -> Non
 
 def test_core_rejects_bad_settings_and_inputs() -> None:
     with pytest.raises(ValueError, match="replan_period_s"):
-        RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.0)
+        make_core(CountingPlanner(), replan_period_s=0.0)
     with pytest.raises(ValueError, match="min_replan_s"):
-        RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6, replan_period_s=0.5, min_replan_s=0.6)
-    core = RuntimeCore(CountingPlanner(), WindowConfig(), OdasConfig(), 0.5, 0.6)
+        make_core(CountingPlanner(), replan_period_s=0.5, min_replan_s=0.6)
+    with pytest.raises(TypeError):  # the core's settings are keywords, not nine positions
+        RuntimeCore(CountingPlanner(), LoopConfig(), WindowConfig(), OdasConfig(), 0.5, 0.6)  # type: ignore[misc]
+    core = make_core(CountingPlanner())
     with pytest.raises(TypeError, match="not a runtime input: str"):
         core.push("ssl")  # type: ignore[arg-type]
 

@@ -124,18 +124,20 @@ def test_window_contents(lib) -> None:  # type: ignore[no-untyped-def]
 
 def _msg_ssl(ts: int) -> dict:
     return {"type": "ssl", "timestamp": ts, "pots": np.array([[1.0, 0.0, 0.0, 0.5]] * 2), "azimuth": np.array([0.0, 1.0]),
-            "elevation": np.array([0.1, 1.5]), "near_vertical": np.array([False, True]), "inactive": np.array([False, False])}
+            "elevation": np.array([0.1, 1.5]), "near_vertical": np.array([False, True]), "inactive": np.array([False, False]),
+            "accepted": np.array([True, False])}  # as the parser flags them: the second potential is near-vertical
 
 
 def _msg_sst(ts: int, tid: int, az: float, act: float, near_vertical: bool = False) -> dict:
     return {"type": "sst", "timestamp": ts, "id": np.array([tid, 0, 0, 0]), "tag": ["dynamic", "", "", ""], "xyz": np.zeros((4, 3)),
             "activity": np.array([act, 0, 0, 0]), "azimuth": np.array([az, np.nan, np.nan, np.nan]),
             "elevation": np.array([0.2, np.nan, np.nan, np.nan]), "near_vertical": np.array([near_vertical, False, False, False]),
-            "inactive": np.array([act < 0.5, True, True, True])}
+            "inactive": np.array([act < 0.5, True, True, True]),
+            "accepted": np.array([act >= 0.5 and not near_vertical, False, False, False])}  # the parser's flag
 
 
 def test_assembler_keeps_the_latest_observation_per_track_per_tick_and_filters() -> None:
-    from acousticdiffusion.windows.observations import ssl_from_event, sst_from_event
+    from acousticdiffusion.odas.observations import SslObs, SstObs
 
     asm = OnlineAssembler(TickClock())
     asm.push_odom(OdomObs(0.0, 0.0, 0.0, 0.0))
@@ -143,12 +145,12 @@ def test_assembler_keeps_the_latest_observation_per_track_per_tick_and_filters()
     closed = []
     # hops 1..12 are tick 1 (t <= 0.1 s); track 7 moves from 0.5 to 0.6 rad inside the tick
     for ts in range(1, 13):
-        closed += asm.push_ssl(ssl_from_event(_msg_ssl(ts)))
-        closed += asm.push_sst(sst_from_event(_msg_sst(ts, 7, 0.5 if ts < 12 else 0.6, 1.0)))
+        closed += asm.push_ssl(SslObs.from_event(_msg_ssl(ts)))
+        closed += asm.push_sst(SstObs.from_event(_msg_sst(ts, 7, 0.5 if ts < 12 else 0.6, 1.0)))
     assert closed == []  # not closed until both streams pass it
-    closed += asm.push_ssl(ssl_from_event(_msg_ssl(13)))
+    closed += asm.push_ssl(SslObs.from_event(_msg_ssl(13)))
     assert closed == []
-    closed += asm.push_sst(sst_from_event(_msg_sst(13, 7, 0.7, 1.0, near_vertical=True)))
+    closed += asm.push_sst(SstObs.from_event(_msg_sst(13, 7, 0.7, 1.0, near_vertical=True)))
     assert closed == []  # both streams passed tick 1, odometry did not: no stale pose
     closed += asm.push_odom(OdomObs(0.1, 0.0, 0.0, 0.0))
     assert [t.k for t in closed] == [1]
@@ -169,8 +171,8 @@ def test_assembler_keeps_the_latest_observation_per_track_per_tick_and_filters()
     asm2.push_odom(OdomObs(0.0, 0.0, 0.0, 0.0))
     asm2.push_recognition(RecognitionObs(0.05, 7, 5.0, 0.9, np.ones(L.LATENT_DIM, dtype=np.float32)))
     for ts in range(1, 13):
-        asm2.push_ssl(ssl_from_event(_msg_ssl(ts)))
-        asm2.push_sst(sst_from_event(_msg_sst(ts, 7, 0.6, 1.0)))
+        asm2.push_ssl(SslObs.from_event(_msg_ssl(ts)))
+        asm2.push_sst(SstObs.from_event(_msg_sst(ts, 7, 0.6, 1.0)))
     b2 = WindowBuilder(WindowConfig(), 0.5, 0.6)
     b2.run(asm2.flush())
     w2 = b2.window().arrays

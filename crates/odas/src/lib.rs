@@ -20,5 +20,7 @@ pub use capture::{read_capture, Capture, CaptureAudio, CaptureError, CaptureOpti
 pub use config::{Extrinsic, OdasConfig};
 pub use error::{OdasError, Result};
 pub use listener::{LinkEvent, Listener, ListenerConfig, Stream, StreamStatus};
-pub use message::{BaseFrame, Bearing, Message, Pot, Slot, SslMessage, SstMessage, StreamKind};
+pub use message::{
+    accepted, BaseFrame, Bearing, Message, Pot, Slot, SslMessage, SstMessage, StreamKind,
+};
 pub use parser::{parse_all, ParseEvent, StreamParser};

@@ -142,4 +142,30 @@ impl OdasConfig {
     pub fn slot_inactive(&self, slot: &Slot) -> bool {
         slot.is_empty() || slot.activity.is_nan() || slot.activity < self.min_activity
     }
+
+    /// Whether a potential is evidence for the belief field ([`accepted`] of its flags).
+    pub fn pot_accepted(&self, pot: &Pot) -> bool {
+        let up = self
+            .bearing(pot.x, pot.y, pot.z)
+            .is_some_and(|b| b.near_vertical);
+        accepted(self.pot_inactive(pot), up)
+    }
+
+    /// Whether a slot is evidence for the belief field ([`accepted`] of its flags).
+    pub fn slot_accepted(&self, slot: &Slot) -> bool {
+        let up = self
+            .bearing(slot.x, slot.y, slot.z)
+            .is_some_and(|b| b.near_vertical);
+        accepted(self.slot_inactive(slot), up)
+    }
+}
+
+/// The one acceptance rule of the link: a potential or slot is evidence for the belief field when
+/// it is active (not `inactive`: energy / activity at or above its threshold, and an SST slot not
+/// empty) and its direction is not `near_vertical` ([`Bearing::near_vertical`]; a direction without
+/// a bearing, a zero vector, is not). An empty slot is inactive, so it is never accepted. Every
+/// consumer (the Python bindings' events and arrays) takes this flag instead of applying the rule.
+#[inline]
+pub fn accepted(inactive: bool, near_vertical: bool) -> bool {
+    !inactive && !near_vertical
 }

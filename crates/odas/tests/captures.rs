@@ -171,3 +171,40 @@ fn derived_time_and_paper_extrinsic() {
             < 1e-6
     );
 }
+
+#[test]
+fn acceptance_is_active_and_not_near_vertical() {
+    use odas::{accepted, Pot, Slot};
+    let cfg = OdasConfig::default();
+    let slot = |id: u64, activity: f64, z: f64| Slot {
+        id,
+        tag: "dynamic".into(),
+        x: 1.0,
+        y: 0.0,
+        z,
+        activity,
+    };
+    assert!(cfg.slot_accepted(&slot(3, 0.9, 0.1)));
+    assert!(
+        !cfg.slot_accepted(&slot(0, 0.9, 0.1)),
+        "an empty slot is never evidence"
+    );
+    assert!(
+        !cfg.slot_accepted(&slot(3, 0.0, 0.1)),
+        "a quiet slot is inactive"
+    );
+    assert!(!cfg.slot_accepted(&slot(3, 0.9, 10.0)), "near-vertical");
+    assert!(!cfg.slot_accepted(&slot(3, f64::NAN, 0.1)));
+    let pot = |energy: f64, z: f64| Pot {
+        x: 1.0,
+        y: 0.0,
+        z,
+        energy,
+    };
+    assert!(cfg.pot_accepted(&pot(0.9, 0.1)));
+    assert!(!cfg.pot_accepted(&pot(0.01, 0.1)), "below min_energy");
+    assert!(!cfg.pot_accepted(&pot(0.9, 10.0)), "near-vertical");
+    // the rule itself
+    assert!(accepted(false, false));
+    assert!(!accepted(true, false) && !accepted(false, true) && !accepted(true, true));
+}

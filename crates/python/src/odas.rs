@@ -14,7 +14,7 @@ use odas::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{odas_err, OdasError};
+use crate::errors::{odas_config_error, odas_err, register_odas, OdasError};
 
 const CONFIG_KEYS: &str =
     "hop_size, sample_rate, max_message_bytes, extrinsic, near_vertical_elevation, min_activity, min_energy";
@@ -25,7 +25,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
     let Some(d) = config else { return Ok(cfg) };
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        let bad = |e: PyErr| OdasError::new_err(format!("config key `{key}` = {v}: {e}"));
+        let bad = |e: PyErr| odas_config_error(format!("config key `{key}` = {v}: {e}"));
         match key.as_str() {
             "hop_size" => cfg.hop_size = v.extract().map_err(bad)?,
             "sample_rate" => cfg.sample_rate = v.extract().map_err(bad)?,
@@ -44,7 +44,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
                 };
             }
             _ => {
-                return Err(OdasError::new_err(format!(
+                return Err(odas_config_error(format!(
                     "unknown config key `{key}` (known: {CONFIG_KEYS})"
                 )))
             }
@@ -58,7 +58,7 @@ fn stream_kind(kind: &str) -> PyResult<StreamKind> {
     match kind {
         "ssl" => Ok(StreamKind::Ssl),
         "sst" => Ok(StreamKind::Sst),
-        _ => Err(OdasError::new_err(format!(
+        _ => Err(odas_config_error(format!(
             "kind = {kind:?}: must be \"ssl\" or \"sst\""
         ))),
     }
@@ -137,6 +137,16 @@ fn put_bearing(
     }
 }
 
+/// The `accepted` flag of each entry from its `inactive` and `near_vertical` flags, by the odas
+/// crate's one rule ([`odas::accepted`]); a direction without a bearing has `near_vertical` false.
+fn accepted_flags(inactive: &[bool], near_vertical: &[bool]) -> Vec<bool> {
+    inactive
+        .iter()
+        .zip(near_vertical)
+        .map(|(&i, &nv)| odas::accepted(i, nv))
+        .collect()
+}
+
 /// The columns every message array has: `t` (seconds), `timestamp` (hop index) and `count`
 /// (entries per message), from (timestamp, count) pairs.
 fn time_columns<'py>(
@@ -156,7 +166,7 @@ fn time_columns<'py>(
 }
 
 /// SSL messages as arrays: timestamp (N,), t (N,), count (N,), pots (N, P, 4) = x, y, z, E
-/// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive (N, P).
+/// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive/accepted (N, P).
 fn ssl_arrays<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
@@ -188,15 +198,17 @@ fn ssl_arrays<'py>(
     if derive {
         d.set_item("azimuth", arr2(py, n, p, az))?;
         d.set_item("elevation", arr2(py, n, p, el))?;
+        let acc = accepted_flags(&inactive, &nv);
         d.set_item("near_vertical", arr2(py, n, p, nv))?;
         d.set_item("inactive", arr2(py, n, p, inactive))?;
+        d.set_item("accepted", arr2(py, n, p, acc))?;
     }
     Ok(d)
 }
 
 /// SST messages as arrays: timestamp, t, count (N,), id (N, S) (0 = empty), tag_code (N, S) into
 /// tag_names (the distinct tags, "" first),
-/// xyz (N, S, 3), activity (N, S), azimuth/elevation (N, S), near_vertical/inactive (N, S).
+/// xyz (N, S, 3), activity (N, S), azimuth/elevation (N, S), near_vertical/inactive/accepted (N, S).
 fn sst_arrays<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
@@ -247,8 +259,10 @@ fn sst_arrays<'py>(
     if derive {
         d.set_item("azimuth", arr2(py, n, s, az))?;
         d.set_item("elevation", arr2(py, n, s, el))?;
+        let acc = accepted_flags(&inactive, &nv);
         d.set_item("near_vertical", arr2(py, n, s, nv))?;
         d.set_item("inactive", arr2(py, n, s, inactive))?;
+        d.set_item("accepted", arr2(py, n, s, acc))?;
     }
     Ok(d)
 }
@@ -334,7 +348,7 @@ fn read_odas_capture<'py>(
 }
 
 /// Parses a whole byte buffer of one stream; returns {"messages": dict of arrays, "errors":
-/// [(offset, message)]}. `derive=False` leaves out azimuth, elevation, near_vertical, inactive.
+/// [(offset, message)]}. `derive=False` leaves out azimuth, elevation, near_vertical, inactive, accepted.
 #[pyfunction]
 #[pyo3(signature = (data, kind, *, derive=true, config=None))]
 fn parse_odas<'py>(
@@ -394,17 +408,12 @@ fn ssl_event<'py>(
         .collect();
     d.set_item("pots", arr2(py, p, 4, pots))?;
     let (az, el, nv) = bearings(cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)));
+    let inactive: Vec<bool> = m.pots.iter().map(|q| cfg.pot_inactive(q)).collect();
+    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
     d.set_item("azimuth", az.into_pyarray(py))?;
     d.set_item("elevation", el.into_pyarray(py))?;
     d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item(
-        "inactive",
-        m.pots
-            .iter()
-            .map(|q| cfg.pot_inactive(q))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    d.set_item("inactive", inactive.into_pyarray(py))?;
     Ok(d)
 }
 
@@ -448,17 +457,12 @@ fn sst_event<'py>(
             .into_pyarray(py),
     )?;
     let (az, el, nv) = bearings(cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)));
+    let inactive: Vec<bool> = m.slots.iter().map(|q| cfg.slot_inactive(q)).collect();
+    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
     d.set_item("azimuth", az.into_pyarray(py))?;
     d.set_item("elevation", el.into_pyarray(py))?;
     d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item(
-        "inactive",
-        m.slots
-            .iter()
-            .map(|q| cfg.slot_inactive(q))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    d.set_item("inactive", inactive.into_pyarray(py))?;
     Ok(d)
 }
 
@@ -616,7 +620,7 @@ fn stream_by_name(name: &str) -> PyResult<Stream> {
         .into_iter()
         .find(|s| s.name() == name)
         .ok_or_else(|| {
-            OdasError::new_err(format!(
+            odas_config_error(format!(
                 "stream = {name:?}: must be ssl, sst, separated or postfiltered"
             ))
         })
@@ -705,7 +709,7 @@ impl PyListener {
         let l = self.get()?;
         let deadline = match timeout {
             Some(t) if !(t.is_finite() && t >= 0.0) => {
-                return Err(OdasError::new_err(format!(
+                return Err(odas_config_error(format!(
                     "timeout = {t}: must be a non-negative number of seconds"
                 )))
             }
@@ -775,7 +779,7 @@ impl PyListener {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("OdasError", m.py().get_type::<OdasError>())?;
+    register_odas(m)?;
     m.add_function(wrap_pyfunction!(read_odas_capture, m)?)?;
     m.add_function(wrap_pyfunction!(parse_odas, m)?)?;
     m.add_class::<PyStreamParser>()?;

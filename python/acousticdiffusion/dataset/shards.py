@@ -33,6 +33,7 @@ from acousticdiffusion.dataset.config import (
     SynthConfig,
 )
 from acousticdiffusion.dataset.stbytes import save_bytes
+from acousticdiffusion.errors import DatasetError
 from acousticdiffusion.scenes.library import Library, get_library
 from acousticdiffusion.scenes.scene import Recipe, sample_scene
 from acousticdiffusion.windows import layout as L
@@ -40,10 +41,6 @@ from acousticdiffusion.windows import layout as L
 log = logging.getLogger(__name__)
 SPLITS = {"train": 0, "val": 1}
 MANIFEST = "manifest.json"
-
-
-class DatasetError(ValueError):
-    pass
 
 
 def val_plan(seed: int) -> list[Recipe]:

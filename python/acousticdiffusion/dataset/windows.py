@@ -1,6 +1,6 @@
 """A training window from an episode: the batch path through the shared builder, plus supervision.
 
-Batch path: the episode's ODAS bytes are parsed whole (``_core.parse_odas``, the same Rust parser as
+Batch path: the episode's ODAS bytes are parsed whole (``odas.captures.parse_stream``, the same Rust parser as
 the runtime's incremental one), grouped into 10 Hz ticks by ``assemble_batch`` and fed to the
 ``WindowBuilder``; the window is taken at the last tick. Supervision: the expert's 80 waypoints from
 the robot's pose at that tick, the preferred source's position; metadata for evaluation.
@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from acousticdiffusion import _core
 from acousticdiffusion.dataset.episode import DISTRACTOR_INDEX, Episode
 from acousticdiffusion.expert.potential import ExpertConfig, preferred_target, scene_expert, to_robot_frame
+from acousticdiffusion.odas.captures import parse_stream
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.windows import layout as L
 from acousticdiffusion.windows.assembler import TickClock, assemble_batch
@@ -22,13 +22,12 @@ from acousticdiffusion.windows.builder import WindowBuilder, WindowConfig, Windo
 
 
 def batch_inputs(ep: Episode, wcfg: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float) -> WindowInputs:
-    core = odas.core_dict()
-    ssl = _core.parse_odas(b"".join(ep.ssl_bytes), "ssl", config=core)
-    sst = _core.parse_odas(b"".join(ep.sst_bytes), "sst", config=core)
-    errs = ssl["errors"] + sst["errors"]
+    ssl = parse_stream(b"".join(ep.ssl_bytes), "ssl", odas)
+    sst = parse_stream(b"".join(ep.sst_bytes), "sst", odas)
+    errs = ssl.errors + sst.errors
     if errs:
         raise RuntimeError(f"simulated ODAS stream of scene {ep.scene.index} does not parse: {errs[:3]}")
-    ticks = assemble_batch(ssl["messages"], sst["messages"], ep.odom, ep.recognitions,
+    ticks = assemble_batch(ssl.messages, sst.messages, ep.odom, ep.recognitions,
                            TickClock(odas.hop_size, int(odas.sample_rate)))
     b = WindowBuilder(wcfg, speech_threshold, beta)
     b.run(ticks)

@@ -21,13 +21,15 @@ from acousticdiffusion import _core
 from acousticdiffusion.angles import wrap
 from acousticdiffusion.dataset.config import SynthConfig
 from acousticdiffusion.metrics import windowed_error
+from acousticdiffusion.runtime.config import LoopConfig
 from acousticdiffusion.runtime.core import Plan, RuntimeCore
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.scenes.library import Library
 from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.closedloop.follower import FollowerConfig, PathFollower
 from acousticdiffusion.closedloop.world import ClosedLoopWorld
-from acousticdiffusion.windows.observations import OdomObs, ssl_from_event, sst_from_event
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,8 +88,11 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
         raise ValueError(f"scene {scene.index} has no caller: closed-loop trials need one")
     caller = (callers[0].x, callers[0].y)
     world = ClosedLoopWorld(scene, library, cfg, with_audio=False)
-    core = RuntimeCore(planner, cfg.windows, cfg.odas, library.speech_threshold, library.beta,
-                       trial.replan_period_s, trial.seed)
+    # the paper's fixed replanning period: no early replan on a new target (docs/runtime.md, Table V)
+    loop = LoopConfig(replan_period_s=trial.replan_period_s, seed=trial.seed, replan_on_new_target=False,
+                      min_replan_s=min(LoopConfig().min_replan_s, trial.replan_period_s))
+    core = RuntimeCore(planner, loop=loop, windows=cfg.windows, odas=cfg.odas,
+                       speech_threshold=library.speech_threshold, beta=library.beta)
     ex = cfg.expert
     follower = PathFollower(FollowerConfig(v_max=ex.v_max, w_max=ex.w_max))
     conf = cfg.odas.core_dict()
@@ -102,10 +107,10 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
             new += core.push(OdomObs(ts * hop_s, float(pose[0]), float(pose[1]), float(pose[2])))
             for ev in parsers["ssl"].feed(ssl):
                 if ev["type"] == "ssl":
-                    new += core.push(ssl_from_event(ev))
+                    new += core.push(SslObs.from_event(ev))
             for ev in parsers["sst"].feed(sst):
                 if ev["type"] == "sst":
-                    new += core.push(sst_from_event(ev))
+                    new += core.push(SstObs.from_event(ev))
         for r in chunk.recognitions:
             core.push(r)
         for p in new:

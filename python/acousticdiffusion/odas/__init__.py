@@ -1,4 +1,5 @@
-"""The ODAS link: capture reading, the live listener ODAS connects to, and an ODAS emulator.
+"""The ODAS link (pure I/O): capture reading, the live listener ODAS connects to, an ODAS emulator, and
+the one observation type per JSON stream (``SslObs``, ``SstObs``).
 
 The parsing, demux and sockets are compiled Rust (``acousticdiffusion._core``); see docs/odas.md.
 """
@@ -12,6 +13,7 @@ from acousticdiffusion.odas.captures import (
     SslArrays,
     SstArrays,
     default_captures_dir,
+    parse_stream,
     read_capture,
     resolve_capture,
 )
@@ -22,10 +24,9 @@ from acousticdiffusion.odas.live import (
     ErrorEvent,
     LinkEvent,
     OdasLink,
-    SslEvent,
-    SstEvent,
     StreamStatus,
 )
+from acousticdiffusion.odas.observations import SslObs, SstObs
 
 __all__ = [
     "ARRAY_FRAME",
@@ -40,11 +41,12 @@ __all__ = [
     "OdasLink",
     "SeparatedAudio",
     "SslArrays",
-    "SslEvent",
+    "SslObs",
     "SstArrays",
-    "SstEvent",
+    "SstObs",
     "StreamStatus",
     "default_captures_dir",
+    "parse_stream",
     "read_capture",
     "resolve_capture",
 ]

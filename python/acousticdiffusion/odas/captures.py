@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.odas.observations import SslObs, SstObs
 from acousticdiffusion.resources import source_checkout
 
 F64 = npt.NDArray[np.float64]
@@ -31,9 +32,14 @@ class SslArrays:
     elevation: F64  # (N, P)
     near_vertical: B  # (N, P)
     inactive: B  # (N, P) E below min_energy
+    accepted: B  # (N, P) evidence for the field: the parser's flag (odas::accepted)
 
     def __len__(self) -> int:
         return int(self.timestamp.shape[0])
+
+    def obs(self, i: int) -> SslObs:
+        """Message ``i`` as the stream's one observation type."""
+        return SslObs.from_arrays(self, i)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,9 +58,14 @@ class SstArrays:
     elevation: F64  # (N, S)
     near_vertical: B  # (N, S)
     inactive: B  # (N, S) empty or activity below min_activity
+    accepted: B  # (N, S) evidence for the field: the parser's flag (odas::accepted)
 
     def __len__(self) -> int:
         return int(self.timestamp.shape[0])
+
+    def obs(self, i: int) -> SstObs:
+        """Message ``i`` as the stream's one observation type."""
+        return SstObs.from_arrays(self, i)
 
     def tag(self, i: int, k: int) -> str:
         """The tag of slot ``k`` in message ``i``."""
@@ -128,6 +139,23 @@ def read_capture(
         audio=_build(SeparatedAudio, raw["audio"]),
         errors=[CaptureError(f, o, m) for f, o, m in raw["errors"]],
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class ParsedStream:
+    """A whole byte buffer of one JSON stream, parsed: its messages and the malformed parts."""
+
+    messages: SslArrays | SstArrays
+    errors: list[tuple[int | None, str]]  # (byte offset, message)
+
+
+def parse_stream(data: bytes, kind: str, config: OdasConfig | None = None) -> ParsedStream:
+    """Parse a whole ``ssl`` or ``sst`` byte stream (the batch twin of ``OdasStreamParser``) into the
+    same arrays as ``read_capture``. Raises ``OdasConfigError`` for a bad ``kind`` or config."""
+    cfg = config or OdasConfig()
+    raw = _core.parse_odas(data, kind, config=cfg.core_dict())
+    cls = SslArrays if kind == "ssl" else SstArrays
+    return ParsedStream(cls(**raw["messages"]), [(o, m) for o, m in raw["errors"]])
 
 
 def default_captures_dir() -> Path:

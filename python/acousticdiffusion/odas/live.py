@@ -1,7 +1,8 @@
 """Live ODAS link: the TCP listener ODAS connects to, with typed events.
 
 ``OdasLink`` owns a compiled listener (its threads read the sockets with the GIL released);
-``events()`` iterates typed events and waits without blocking other Python threads.
+``events()`` iterates typed events and waits without blocking other Python threads. SSL and SST
+messages arrive as ``SslObs`` / ``SstObs`` (``odas.observations``), the types every later stage takes.
 """
 
 from __future__ import annotations
@@ -17,36 +18,9 @@ import numpy.typing as npt
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+from acousticdiffusion.odas.observations import SslObs, SstObs
 
 log = logging.getLogger(__name__)
-
-F64 = npt.NDArray[np.float64]
-
-
-@dataclasses.dataclass(frozen=True)
-class SslEvent:
-    timestamp: int
-    t: float
-    pots: F64  # (P, 4): x, y, z (array frame), E
-    azimuth: F64  # (P,) base frame, radians
-    elevation: F64
-    near_vertical: npt.NDArray[np.bool_]
-    inactive: npt.NDArray[np.bool_]
-
-
-@dataclasses.dataclass(frozen=True)
-class SstEvent:
-    timestamp: int
-    t: float
-    id: npt.NDArray[np.int64]  # (S,) 0 = empty slot
-    tag: list[str]
-    xyz: F64  # (S, 3)
-    activity: F64
-    azimuth: F64  # (S,) base frame, radians; NaN for empty slots
-    elevation: F64
-    near_vertical: npt.NDArray[np.bool_]
-    inactive: npt.NDArray[np.bool_]
-
 
 @dataclasses.dataclass(frozen=True)
 class AudioEvent:
@@ -85,7 +59,7 @@ class ErrorEvent:
     message: str
 
 
-LinkEvent = Union[SslEvent, SstEvent, AudioEvent, ConnectionEvent, ErrorEvent]
+LinkEvent = Union[SslObs, SstObs, AudioEvent, ConnectionEvent, ErrorEvent]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,12 +75,13 @@ class StreamStatus:
 
 
 def to_event(d: dict[str, Any]) -> LinkEvent:
-    """A typed event from the core's event dict."""
+    """A typed event from the core's event dict (parser or listener): an SSL or SST message becomes
+    its stream's one observation type, ``SslObs`` / ``SstObs``."""
     kind = d.pop("type")
     if kind == "ssl":
-        return SslEvent(**d)
+        return SslObs.from_event(d)
     if kind == "sst":
-        return SstEvent(**d)
+        return SstObs.from_event(d)
     if kind == "audio":
         return AudioEvent(**d)
     if kind == "connected":

@@ -7,6 +7,7 @@ import logging
 from pathlib import Path
 
 
+from acousticdiffusion.errors import PolicyMismatchError
 from acousticdiffusion.onnx_session import cpu_session
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
@@ -17,10 +18,6 @@ MODEL_FORMAT = "acousticdiffusion-policy-onnx/1"
 ENCODER_FILE, DENOISER_FILE, META_FILE = "encoder.onnx", "denoiser.onnx", "policy.json"
 WEIGHTS_FILE = "weights.safetensors"
 """The exported weights for torch users (benchmarks, fine-tuning); the runtime never reads them."""
-
-
-class PolicyMismatchError(ValueError):
-    """The model was trained with another recognizer backend or window layout than requested."""
 
 
 class OnnxPolicy:

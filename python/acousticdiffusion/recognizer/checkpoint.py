@@ -16,16 +16,13 @@ from typing import Any
 import numpy as np
 from safetensors.numpy import load_file, save_file
 
+from acousticdiffusion.errors import CheckpointError
 from acousticdiffusion.recognizer.canonicalize import WindowSpec
 
 FORMAT_VERSION = 1
 WEIGHTS_FILE = "weights.safetensors"
 META_FILE = "meta.json"
 BACKENDS = ("embedded", "ast")
-
-
-class CheckpointError(ValueError):
-    """A recognizer checkpoint is missing, malformed, or does not match what was asked for."""
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,5 @@ def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPl
 
 def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None) -> RuntimeCore:
     planner = planner or load_policy_planner(cfg, stage.recognizer.backend.name)
-    return RuntimeCore(planner, cfg.windows, cfg.odas, stage.speech_threshold, stage.beta,
-                       cfg.runtime.replan_period_s, cfg.runtime.seed, cfg.runtime.inherit_within_deg,
-                       cfg.runtime.inherit_for_s,
-                       cfg.runtime.min_replan_s if cfg.runtime.replan_on_new_target else None)
+    return RuntimeCore(planner, loop=cfg.runtime, windows=cfg.windows, odas=cfg.odas,
+                       speech_threshold=stage.speech_threshold, beta=stage.beta)

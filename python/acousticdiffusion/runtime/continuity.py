@@ -18,7 +18,8 @@ import numpy as np
 
 from acousticdiffusion.angles import wrap
 from acousticdiffusion.windows.assembler import OdomHistory
-from acousticdiffusion.windows.observations import RecognitionObs, SstObs
+from acousticdiffusion.odas.observations import SstObs
+from acousticdiffusion.windows.observations import RecognitionObs
 
 
 @dataclasses.dataclass

@@ -22,18 +22,15 @@ from typing import Any, Union
 import numpy as np
 import numpy.typing as npt
 
-from acousticdiffusion.field import ATTRACT
+from acousticdiffusion.field import ATTRACT, READOUT_FIELDS
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.policy.align import path_heading
+from acousticdiffusion.runtime.config import LoopConfig
 from acousticdiffusion.runtime.continuity import TrackContinuity
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
-from acousticdiffusion.windows.observations import (
-    OdomObs,
-    RecognitionObs,
-    SslObs,
-    SstObs,
-)
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 from acousticdiffusion.windows.online import OnlineWindows
 
 F32 = npt.NDArray[np.float32]
@@ -100,38 +97,47 @@ class Plan:
         }
 
 
+_READOUT = {name: i for i, name in enumerate(READOUT_FIELDS)}
+
+
 def field_estimate(window: WindowInputs) -> FieldEstimate:
     r = np.asarray(window.arrays["readout"], dtype=np.float64)[ATTRACT]
-    return FieldEstimate(float(r[0]), float(r[1]), float(r[8]), float(r[9]), float(r[5]))
+    return FieldEstimate(*(float(r[_READOUT[n]]) for n in ("cx", "cy", "bearing", "range", "confidence")))
 
 
 class RuntimeCore:
-    def __init__(self, planner: Planner, windows: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float,
-                 replan_period_s: float = 0.65, seed: int = 0, inherit_within_deg: float = 20.0,
-                 inherit_for_s: float = 3.0, min_replan_s: float | None = None) -> None:
-        if not (math.isfinite(replan_period_s) and replan_period_s > 0):
-            raise ValueError(f"replan_period_s must be > 0, got {replan_period_s}")
-        if min_replan_s is not None and not (math.isfinite(min_replan_s) and 0 < min_replan_s <= replan_period_s):
-            raise ValueError(f"min_replan_s must be in (0, replan_period_s = {replan_period_s}], got {min_replan_s}")
-        self.min_replan_s = min_replan_s
+    """The loop: ``loop`` (TOML ``[runtime]``) sets replanning, track continuity and the sampling seed;
+    ``windows`` / ``odas`` the window field and the ODAS time base; the recognizer's speech threshold
+    and ``beta`` turn recognitions into roles."""
+
+    def __init__(self, planner: Planner, *, loop: LoopConfig, windows: WindowConfig, odas: OdasConfig,
+                 speech_threshold: float, beta: float) -> None:
+        self.loop = loop
         self.planner = planner
+        self.min_replan_s = loop.min_replan_s if loop.replan_on_new_target else None
+        self.replan_period_s = loop.replan_period_s
+        self.seed = loop.seed
         self.online = OnlineWindows(windows, odas, speech_threshold, beta)
-        self.replan_period_s = replan_period_s
-        self.seed = seed
         self.seq = 0
         self.held: str | None = None  # the reason while held
         self._last_plan_t: float | None = None
         self._applied_before = 0
         self.last_window: WindowInputs | None = None
         self.last_apply_ms = 0.0
-        self.continuity = TrackContinuity(math.radians(inherit_within_deg), inherit_for_s, odas.hop_size / odas.sample_rate)
+        self.continuity = TrackContinuity(math.radians(loop.inherit_within_deg), loop.inherit_for_s,
+                                          odas.hop_size / odas.sample_rate)
+
+    @property
+    def ticks_applied(self) -> int:
+        """10 Hz ticks applied to the field so far (the service times the input that closes one)."""
+        return self.online.ticks_applied
 
     def push(self, obs: Input) -> list[Plan]:
         t0 = time.perf_counter()
         if isinstance(obs, SslObs):
             self.online.push_ssl(obs)
         elif isinstance(obs, SstObs):
-            for r in self.continuity.on_sst(obs, self.online.assembler.odom):
+            for r in self.continuity.on_sst(obs, self.online.odom):
                 self.online.push_recognition(r)
             self.online.push_sst(obs)
         elif isinstance(obs, OdomObs):
@@ -143,7 +149,7 @@ class RuntimeCore:
         elif isinstance(obs, Health):
             return self._health(obs)
         elif isinstance(obs, TrackReset):
-            self.online.assembler.forget_recognitions()
+            self.online.forget_recognitions()
             self.continuity.reset()
             return []
         else:
@@ -169,7 +175,7 @@ class RuntimeCore:
     def _period(self) -> float:
         """The replanning period for the newest tick: shortened to ``min_replan_s`` when the preferred
         track is a different one than at the last plan."""
-        pref = self.online.builder.preferred_track
+        pref = self.online.preferred_track
         last = self.last_window.preferred_track if self.last_window is not None else None
         if self.min_replan_s is not None and pref is not None and pref != last:
             return self.min_replan_s
@@ -182,7 +188,7 @@ class RuntimeCore:
         self._applied_before = applied
         if self.held is not None:
             return []
-        t = self.online.builder.tick_time
+        t = self.online.tick_time
         assert t is not None
         if self._last_plan_t is not None and t < self._last_plan_t + self._period() - 1e-9:
             return []

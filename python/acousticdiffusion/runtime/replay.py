@@ -24,7 +24,8 @@ from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.runtime.core import Input, Plan, RuntimeCore
 from acousticdiffusion.runtime.recognition import RecognitionStage
 from acousticdiffusion.windows.assembler import OdomHistory
-from acousticdiffusion.windows.observations import OdomObs, SslObs, SstObs
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs
 
 BearingFn = Callable[[float], float | None]
 
@@ -71,16 +72,9 @@ def capture_inputs(folder: str | Path, odas: OdasConfig, stage: RecognitionStage
                 yield odo[j]
                 j += 1
         if i < len(ssl):
-            c = int(ssl.count[i])
-            acc = ~(ssl.inactive[i, :c] | ssl.near_vertical[i, :c])
-            yield SslObs(int(ssl.timestamp[i]), ssl.azimuth[i, :c].copy(), ssl.elevation[i, :c].copy(),
-                         ssl.pots[i, :c, 3].copy(), acc)
+            yield ssl.obs(i)
         if i < len(sst):
-            c = int(sst.count[i])
-            ids = sst.id[i, :c].copy()
-            acc = ~(sst.inactive[i, :c] | sst.near_vertical[i, :c]) & (ids != 0)
-            yield SstObs(int(sst.timestamp[i]), ids, sst.azimuth[i, :c].copy(), sst.elevation[i, :c].copy(),
-                         sst.activity[i, :c].copy(), acc)
+            yield sst.obs(i)
             h = hop_of_ts.get(int(sst.timestamp[i]))
             if stage is not None and audio is not None and h is not None:
                 yield from stage.recognize(stage.feed(audio.track_ids[h], audio.samples[h]), t)

@@ -22,12 +22,8 @@ import numpy as np
 
 from acousticdiffusion import atomic
 from acousticdiffusion.runtime.core import Health, Input, TrackReset
-from acousticdiffusion.windows.observations import (
-    OdomObs,
-    RecognitionObs,
-    SslObs,
-    SstObs,
-)
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 
 log = logging.getLogger(__name__)
 

@@ -27,8 +27,6 @@ from acousticdiffusion.odas.live import (
     ConnectionEvent,
     ErrorEvent,
     OdasLink,
-    SslEvent,
-    SstEvent,
 )
 from acousticdiffusion.runtime.build import build_core, load_stage
 from acousticdiffusion.resources import resolve_model
@@ -40,11 +38,8 @@ from acousticdiffusion.runtime.publish import PathPublisher
 from acousticdiffusion.runtime.recognition import RecognitionWorker
 from acousticdiffusion.runtime.runlog import RunLog
 from acousticdiffusion.runtime.timebase import TimeBase
-from acousticdiffusion.windows.observations import (
-    OdomObs,
-    ssl_from_event,
-    sst_from_event,
-)
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs
 
 log = logging.getLogger(__name__)
 
@@ -134,7 +129,7 @@ class RuntimeService:
         if self.runlog is not None:
             self.runlog.input(obs)
         t0 = time.perf_counter()
-        ticks_before = self.core.online.ticks_applied
+        ticks_before = self.core.ticks_applied
         try:
             plans = self.core.push(obs)
         except Exception:  # a bad input must not stop the robot's runtime; it is logged with its traceback
@@ -151,16 +146,16 @@ class RuntimeService:
             if plan.hold:
                 self._hold_sent = time.monotonic()
                 log.warning("hold: %s", plan.reason)
-        if self.core.online.ticks_applied != ticks_before:
+        if self.core.ticks_applied != ticks_before:
             # end to end for the input that closed a tick: ingest, field, and the plan when one was due
             self.latency.add("tick", (time.perf_counter() - t0) * 1e3)
 
     def _on_event(self, ev: Any, wall: float) -> None:
-        if isinstance(ev, SslEvent):
+        if isinstance(ev, SslObs):
             self._last_odas = wall
             ts = self.timebase.message("ssl", ev.timestamp, wall)
-            self._push(dataclasses.replace(ssl_from_event(ev), timestamp=ts))
-        elif isinstance(ev, SstEvent):
+            self._push(dataclasses.replace(ev, timestamp=ts))
+        elif isinstance(ev, SstObs):
             self._last_odas = wall
             restarts = self.timebase.restarts
             ts = self.timebase.message("sst", ev.timestamp, wall)
@@ -168,7 +163,7 @@ class RuntimeService:
                 self.stage.reset()
                 self.worker.new_generation()
                 self._push(TrackReset())
-            self._push(dataclasses.replace(sst_from_event(ev), timestamp=ts))
+            self._push(dataclasses.replace(ev, timestamp=ts))
         elif isinstance(ev, AudioEvent):
             if ev.stream != "separated":
                 return  # postfiltered audio is not used

@@ -8,7 +8,8 @@ latest recognition of each track available at that time.
 ``OnlineAssembler`` takes messages one at a time (as they arrive over TCP) and closes tick k once
 every configured stream has passed it and odometry has reached its time (so a tick never takes a
 stale pose because ODAS ran ahead of odometry); ``assemble_batch`` does the same from whole parsed arrays
-with numpy grouping. Both build ticks with ``make_tick`` and produce equal ticks (tested).
+with numpy grouping. Both build ticks with ``make_tick`` and per-track entries with
+``TrackObs.from_slot`` of the stream's one ``SstObs`` type, and produce equal ticks (tested).
 """
 
 from __future__ import annotations
@@ -19,12 +20,16 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from acousticdiffusion.odas.captures import SslArrays, SstArrays
+from acousticdiffusion.odas.observations import SslObs, SstObs
 from acousticdiffusion.windows.layout import TICK_S
-from acousticdiffusion.windows.observations import OdomObs, RecognitionObs, SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 
 
 @dataclasses.dataclass(frozen=True)
 class TrackObs:
+    """One track's entry in a tick: slot ``slot`` of the latest ``SstObs`` of that track in the tick."""
+
     track_id: int
     slot: int
     timestamp: int
@@ -32,6 +37,11 @@ class TrackObs:
     elevation: float
     activity: float
     accepted: bool
+
+    @classmethod
+    def from_slot(cls, sst: SstObs, s: int) -> TrackObs:
+        return cls(int(sst.ids[s]), s, sst.timestamp, float(sst.azimuth[s]), float(sst.elevation[s]),
+                   float(sst.activity[s]), bool(sst.accepted[s]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,8 +153,7 @@ def make_tick(k: int, clock: TickClock, ssl: SslObs | None, tracks: dict[int, Tr
 
 
 def _track_entries(sst: SstObs) -> list[TrackObs]:
-    return [TrackObs(int(sst.ids[s]), s, sst.timestamp, float(sst.azimuth[s]), float(sst.elevation[s]),
-                     float(sst.activity[s]), bool(sst.accepted[s])) for s in range(sst.ids.shape[0]) if sst.ids[s] != 0]
+    return [TrackObs.from_slot(sst, s) for s in range(sst.ids.shape[0]) if sst.ids[s] != 0]
 
 
 class OnlineAssembler:
@@ -226,38 +235,35 @@ class OnlineAssembler:
         return self._close(ks[-1]) if ks else []
 
 
-def assemble_batch(ssl: dict[str, np.ndarray] | None, sst: dict[str, np.ndarray] | None, odom: Sequence[OdomObs],
+def assemble_batch(ssl: SslArrays | None, sst: SstArrays | None, odom: Sequence[OdomObs],
                    recognitions: Sequence[RecognitionObs], clock: TickClock | None = None) -> list[TickObs]:
-    """Ticks from whole parsed streams (``parse_odas(...)["messages"]`` arrays) in one pass."""
+    """Ticks from whole parsed streams (``read_capture`` / ``parse_stream`` arrays) in one pass."""
     clock = clock or TickClock()
     hist = OdomHistory(odom)
     recs = RecognitionStore(recognitions)
     ssl_by: dict[int, SslObs] = {}
     tracks_by: dict[int, dict[int, TrackObs]] = {}
-    if ssl is not None and len(ssl["timestamp"]):
-        ts = np.asarray(ssl["timestamp"], dtype=np.int64)
-        ks = -((-ts * clock.hop_size) // clock.tick_samples)
+    if ssl is not None and len(ssl):
+        ks = -((-ssl.timestamp.astype(np.int64) * clock.hop_size) // clock.tick_samples)
         last = np.nonzero(np.r_[ks[1:] != ks[:-1], True])[0]  # last message of each tick (time-ordered stream)
-        acc = ~(np.asarray(ssl["inactive"]) | np.asarray(ssl["near_vertical"]))
         for i in last:
-            c = int(ssl["count"][i])
-            ssl_by[int(ks[i])] = SslObs(int(ts[i]), ssl["azimuth"][i, :c].astype(np.float64), ssl["elevation"][i, :c].astype(np.float64),
-                                        ssl["pots"][i, :c, 3].astype(np.float64), acc[i, :c])
-    if sst is not None and len(sst["timestamp"]):
-        ts = np.asarray(sst["timestamp"], dtype=np.int64)
+            ssl_by[int(ks[i])] = ssl.obs(int(i))
+    if sst is not None and len(sst):
+        ts = sst.timestamp.astype(np.int64)
         ks = -((-ts * clock.hop_size) // clock.tick_samples)
-        ids = np.asarray(sst["id"], dtype=np.int64)
-        acc = ~(np.asarray(sst["inactive"]) | np.asarray(sst["near_vertical"])) & (ids != 0)
+        ids = sst.id.astype(np.int64)
         msg, slot = np.nonzero(ids != 0)
         # latest entry per (tick, track): order by (tick, id, message) and keep the last of each group
         key_k, key_id = ks[msg], ids[msg, slot]
         order = np.lexsort((msg, key_id, key_k))
         msg, slot, key_k, key_id = msg[order], slot[order], key_k[order], key_id[order]
         end = np.r_[(key_k[1:] != key_k[:-1]) | (key_id[1:] != key_id[:-1]), True] if msg.size else np.zeros(0, dtype=bool)
+        obs: dict[int, SstObs] = {}
         for i, s, k, tid in zip(msg[end], slot[end], key_k[end], key_id[end]):
-            tracks_by.setdefault(int(k), {})[int(tid)] = TrackObs(
-                int(tid), int(s), int(ts[i]), float(sst["azimuth"][i, s]), float(sst["elevation"][i, s]),
-                float(sst["activity"][i, s]), bool(acc[i, s]))
+            m = obs.get(int(i))
+            if m is None:
+                m = obs[int(i)] = sst.obs(int(i))
+            tracks_by.setdefault(int(k), {})[int(tid)] = TrackObs.from_slot(m, int(s))
         for k in set(ks.tolist()):
             tracks_by.setdefault(int(k), {})
     return [make_tick(k, clock, ssl_by.get(k), tracks_by.get(k, {}), hist, recs) for k in sorted(set(ssl_by) | set(tracks_by))]

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+from acousticdiffusion.errors import LayoutError
+
 LAYOUT_VERSION = "ad-windows-1"
 
 # --- BEV stack [BEV_CHANNELS, BEV_SIZE, BEV_SIZE] float32 -----------------------------------------
@@ -91,10 +93,6 @@ ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
 INPUT_ARRAYS = ("bev", "doa", "ego_pose", "readout", "latent", "latent_mask")
 SUPERVISION_ARRAYS = ("target", "source", "source_mask")
 METADATA_ARRAYS = tuple(k for k in ARRAYS if k not in INPUT_ARRAYS + SUPERVISION_ARRAYS)
-
-
-class LayoutError(ValueError):
-    """Data or a model was made with another window layout."""
 
 
 def check_layout_version(found: object, where: str) -> None:

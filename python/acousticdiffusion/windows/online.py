@@ -9,13 +9,13 @@ path (``assemble_batch`` over ``parse_odas``); the parity test checks both give 
 from __future__ import annotations
 
 import logging
-from typing import Any
-
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import OdasConfig
-from acousticdiffusion.windows.assembler import OnlineAssembler, TickClock, TickObs
+from acousticdiffusion.odas.live import ErrorEvent, LinkEvent, to_event
+from acousticdiffusion.windows.assembler import OdomHistory, OnlineAssembler, TickClock, TickObs
 from acousticdiffusion.windows.builder import WindowBuilder, WindowConfig, WindowInputs
-from acousticdiffusion.windows.observations import OdomObs, RecognitionObs, SslObs, SstObs, ssl_from_event, sst_from_event
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 
 log = logging.getLogger(__name__)
 
@@ -36,17 +36,15 @@ class OnlineWindows:
         self.ticks_applied += len(ticks)
         return len(ticks)
 
-    def push_event(self, ev: Any) -> int:
-        """A parser event dict or an ``SslEvent`` / ``SstEvent``; returns the ticks it closed."""
-        kind = ev.get("type") if isinstance(ev, dict) else type(ev).__name__
-        if kind in ("ssl", "SslEvent"):
-            return self.push_ssl(ssl_from_event(ev))
-        if kind in ("sst", "SstEvent"):
-            return self.push_sst(sst_from_event(ev))
-        if kind in ("error", "ErrorEvent"):
-            msg = ev.get("message") if isinstance(ev, dict) else ev.message
-            log.warning("ODAS parse error: %s", msg)
-            self.errors.append(str(msg))
+    def push_event(self, ev: LinkEvent) -> int:
+        """A typed link event (``OdasLink``, or ``to_event`` of a parser event); returns the ticks it closed."""
+        if isinstance(ev, SslObs):
+            return self.push_ssl(ev)
+        if isinstance(ev, SstObs):
+            return self.push_sst(ev)
+        if isinstance(ev, ErrorEvent):
+            log.warning("ODAS parse error: %s", ev.message)
+            self.errors.append(ev.message)
         return 0
 
     def push_ssl(self, m: SslObs) -> int:
@@ -59,7 +57,7 @@ class OnlineWindows:
         """Raw bytes of the ``ssl`` or ``sst`` stream, any chunking."""
         if stream not in self._parsers:
             raise ValueError(f"stream must be 'ssl' or 'sst', got {stream!r}")
-        return sum(self.push_event(ev) for ev in self._parsers[stream].feed(data))
+        return sum(self.push_event(to_event(ev)) for ev in self._parsers[stream].feed(data))
 
     def push_odom(self, o: OdomObs) -> int:
         return self._apply(self.assembler.push_odom(o))
@@ -71,8 +69,27 @@ class OnlineWindows:
         """End of the streams: flush the parsers and close every open tick."""
         n = 0
         for name in ("ssl", "sst"):
-            n += sum(self.push_event(ev) for ev in self._parsers[name].finish())
+            n += sum(self.push_event(to_event(ev)) for ev in self._parsers[name].finish())
         return n + self._apply(self.assembler.flush())
+
+    def forget_recognitions(self) -> None:
+        """Drop every recognition (ODAS restarted: the track ids they belong to are no longer valid)."""
+        self.assembler.forget_recognitions()
+
+    @property
+    def odom(self) -> OdomHistory:
+        """The odometry received so far (pruned to what open ticks can still use)."""
+        return self.assembler.odom
+
+    @property
+    def preferred_track(self) -> int | None:
+        """The preferred ATTRACT track after the last applied tick (None: no caller)."""
+        return self.builder.preferred_track
+
+    @property
+    def tick_time(self) -> float | None:
+        """ODAS time of the last applied tick (None before the first)."""
+        return self.builder.tick_time
 
     def window(self) -> WindowInputs:
         return self.builder.window()
