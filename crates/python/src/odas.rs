@@ -147,6 +147,26 @@ fn accepted_flags(inactive: &[bool], near_vertical: &[bool]) -> Vec<bool> {
         .collect()
 }
 
+/// The derived (N, K) arrays of whole-stream messages: azimuth, elevation, near_vertical, inactive
+/// and the `accepted` flag of the one rule.
+fn put_derived_arrays(
+    d: &Bound<'_, PyDict>,
+    (n, k): (usize, usize),
+    az: Vec<f64>,
+    el: Vec<f64>,
+    nv: Vec<bool>,
+    inactive: Vec<bool>,
+) -> PyResult<()> {
+    let py = d.py();
+    let acc = accepted_flags(&inactive, &nv);
+    d.set_item("azimuth", arr2(py, n, k, az))?;
+    d.set_item("elevation", arr2(py, n, k, el))?;
+    d.set_item("near_vertical", arr2(py, n, k, nv))?;
+    d.set_item("inactive", arr2(py, n, k, inactive))?;
+    d.set_item("accepted", arr2(py, n, k, acc))?;
+    Ok(())
+}
+
 /// The columns every message array has: `t` (seconds), `timestamp` (hop index) and `count`
 /// (entries per message), from (timestamp, count) pairs.
 fn time_columns<'py>(
@@ -196,12 +216,7 @@ fn ssl_arrays<'py>(
     let d = time_columns(py, cfg, msgs.iter().map(|m| (m.timestamp, m.pots.len())))?;
     d.set_item("pots", arr3(py, (n, p, 4), pots))?;
     if derive {
-        d.set_item("azimuth", arr2(py, n, p, az))?;
-        d.set_item("elevation", arr2(py, n, p, el))?;
-        let acc = accepted_flags(&inactive, &nv);
-        d.set_item("near_vertical", arr2(py, n, p, nv))?;
-        d.set_item("inactive", arr2(py, n, p, inactive))?;
-        d.set_item("accepted", arr2(py, n, p, acc))?;
+        put_derived_arrays(&d, (n, p), az, el, nv, inactive)?;
     }
     Ok(d)
 }
@@ -257,12 +272,7 @@ fn sst_arrays<'py>(
     d.set_item("xyz", arr3(py, (n, s, 3), xyz))?;
     d.set_item("activity", arr2(py, n, s, act))?;
     if derive {
-        d.set_item("azimuth", arr2(py, n, s, az))?;
-        d.set_item("elevation", arr2(py, n, s, el))?;
-        let acc = accepted_flags(&inactive, &nv);
-        d.set_item("near_vertical", arr2(py, n, s, nv))?;
-        d.set_item("inactive", arr2(py, n, s, inactive))?;
-        d.set_item("accepted", arr2(py, n, s, acc))?;
+        put_derived_arrays(&d, (n, s), az, el, nv, inactive)?;
     }
     Ok(d)
 }
@@ -391,15 +401,44 @@ fn events_to_arrays<'py>(
 
 // --- events as dicts --------------------------------------------------------------------------
 
+/// The keys every message event has: `type`, `timestamp` (hop index) and `t` (seconds).
+fn message_dict<'py>(
+    py: Python<'py>,
+    kind: &str,
+    cfg: &OdasConfig,
+    timestamp: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type", kind)?;
+    d.set_item("timestamp", timestamp)?;
+    d.set_item("t", cfg.time_of(timestamp))?;
+    Ok(d)
+}
+
+/// The derived keys of one message's directions: azimuth, elevation, near_vertical, inactive and
+/// the `accepted` flag of the one rule.
+fn put_derived(
+    d: &Bound<'_, PyDict>,
+    cfg: &OdasConfig,
+    xyz: impl Iterator<Item = (f64, f64, f64)>,
+    inactive: Vec<bool>,
+) -> PyResult<()> {
+    let py = d.py();
+    let (az, el, nv) = bearings(cfg, xyz);
+    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
+    d.set_item("azimuth", az.into_pyarray(py))?;
+    d.set_item("elevation", el.into_pyarray(py))?;
+    d.set_item("near_vertical", nv.into_pyarray(py))?;
+    d.set_item("inactive", inactive.into_pyarray(py))?;
+    Ok(())
+}
+
 fn ssl_event<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
     m: &SslMessage,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("type", "ssl")?;
-    d.set_item("timestamp", m.timestamp)?;
-    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let d = message_dict(py, "ssl", cfg, m.timestamp)?;
     let p = m.pots.len();
     let pots: Vec<f64> = m
         .pots
@@ -407,13 +446,8 @@ fn ssl_event<'py>(
         .flat_map(|q| [q.x, q.y, q.z, q.energy])
         .collect();
     d.set_item("pots", arr2(py, p, 4, pots))?;
-    let (az, el, nv) = bearings(cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)));
-    let inactive: Vec<bool> = m.pots.iter().map(|q| cfg.pot_inactive(q)).collect();
-    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
-    d.set_item("azimuth", az.into_pyarray(py))?;
-    d.set_item("elevation", el.into_pyarray(py))?;
-    d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item("inactive", inactive.into_pyarray(py))?;
+    let inactive = m.pots.iter().map(|q| cfg.pot_inactive(q)).collect();
+    put_derived(&d, cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)), inactive)?;
     Ok(d)
 }
 
@@ -422,10 +456,7 @@ fn sst_event<'py>(
     cfg: &OdasConfig,
     m: &SstMessage,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("type", "sst")?;
-    d.set_item("timestamp", m.timestamp)?;
-    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let d = message_dict(py, "sst", cfg, m.timestamp)?;
     let s = m.slots.len();
     d.set_item(
         "id",
@@ -456,13 +487,8 @@ fn sst_event<'py>(
             .collect::<Vec<_>>()
             .into_pyarray(py),
     )?;
-    let (az, el, nv) = bearings(cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)));
-    let inactive: Vec<bool> = m.slots.iter().map(|q| cfg.slot_inactive(q)).collect();
-    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
-    d.set_item("azimuth", az.into_pyarray(py))?;
-    d.set_item("elevation", el.into_pyarray(py))?;
-    d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item("inactive", inactive.into_pyarray(py))?;
+    let inactive = m.slots.iter().map(|q| cfg.slot_inactive(q)).collect();
+    put_derived(&d, cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)), inactive)?;
     Ok(d)
 }
 
