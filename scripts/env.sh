@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Create or reuse the project's virtual environment (.venv), install the Python dependencies
-# (base + train + viz + dev extras) and build the Rust extension into it.
+# (base + train + viz + odasloop + dev extras) and build the Rust extension into it.
 # Sourced by scripts/demo.sh and scripts/test.sh; safe to run again (fast when caches are warm).
 set -euo pipefail
 AD_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -25,6 +25,6 @@ if ! command -v espeak-ng >/dev/null 2>&1 || ! command -v sox >/dev/null 2>&1; t
         || echo "[env] could not install espeak-ng/sox: synthesized-speech tests will be skipped" >&2
 fi
 echo "[env] installing Python dependencies (uv)" >&2
-uv pip install --quiet -r pyproject.toml --extra train --extra viz --extra dev
+uv pip install --quiet -r pyproject.toml --extra train --extra viz --extra odasloop --extra dev
 echo "[env] building the Rust extension (maturin develop --release)" >&2
 maturin develop --release --uv --quiet >&2

@@ -19,6 +19,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "field-demo": ("acousticdiffusion.field_demo", "the belief field alone: triangulate a caller from bearings while driving sideways"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
     "fit-recognizer": ("acousticdiffusion.recognizer.fit_cli", "fit the recognizer heads and thresholds, write a checkpoint"),
+    "odas-loop": ("acousticdiffusion.odasloop.loop_cli", "closed-loop trials with a real odaslive (runtime vs ODAS-goal); Table VI"),
+    "odas-corpus": ("acousticdiffusion.odasloop.corpus_cli", "record the labelled corpus of real odaslive output (resumable)"),
     "odas-emulate": ("acousticdiffusion.odas.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
     "synth": ("acousticdiffusion.dataset.synth_cli", "synthesize a train or val split of training windows (sharded, resumable)"),
     "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),

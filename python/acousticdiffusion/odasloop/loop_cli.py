@@ -1,0 +1,103 @@
+"""``acousticdiffusion odas-loop``: closed-loop trials with a real odaslive; Table VI with ``--all``.
+
+```bash
+acousticdiffusion odas-loop --scene caller_only --seed 0            # runtime and ODAS-goal baseline
+acousticdiffusion odas-loop --all --out runs/odas-loop               # every shipped scene x its seeds
+acousticdiffusion odas-loop --table runs/odas-loop                   # Table VI from trials already run
+```
+
+Each trial writes ``<out>/<scene>/seed<k>/<controller>/``: ``trial.json`` (every number, the poses,
+the tracks), ``trial.png``, ``odas.cfg`` (our profile), ``odaslive.log``, the recorded ODAS streams
+as replayable capture folders (``odas-run<i>/``) and, for the runtime, its config, log and run log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+
+from acousticdiffusion import atomic
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scene", action="append", default=[], help="a shipped scene name or a scene TOML file (repeatable)")
+    parser.add_argument("--all", action="store_true", help="every shipped scene with its own seeds")
+    parser.add_argument("--seed", type=int, action="append", default=None, help="seed(s) (default: the scene's seeds with --all, else 0)")
+    parser.add_argument("--controller", choices=("both", "runtime", "odas-goal"), default="both")
+    parser.add_argument("--pace", choices=("realtime", "lockstep"), default="realtime",
+                        help="realtime: blocks when a microphone would deliver them (late hops reported); "
+                             "lockstep: the next block as soon as odaslive answered the last")
+    parser.add_argument("--duration", type=float, default=0.0, help="seconds (default: the scene's)")
+    parser.add_argument("--policy", default="models/policy", help="policy folder the runtime loads (default: shipped)")
+    parser.add_argument("--out", type=Path, default=Path("runs/odas-loop"))
+    parser.add_argument("--table", type=Path, default=None, metavar="DIR",
+                        help="only write Table VI (table6.md, table6.json) from the trial.json files under DIR")
+    parser.add_argument("--kill-odas-at", type=float, default=0.0, metavar="S",
+                        help="kill odaslive once at loop time S (to see a crash survived and counted)")
+    parser.add_argument("--skip-done", action="store_true", help="skip trials whose trial.json exists (resume --all)")
+
+
+def write_table(root: Path) -> Path:
+    from acousticdiffusion.odasloop.table import comparison, load_results, markdown, totals
+
+    results = load_results(root)
+    if not results:
+        raise FileNotFoundError(f"no trial.json under {root}")
+    atomic.write_json(root / "table6.json", {"comparison": comparison(results), "totals": totals(results)})
+    return atomic.write_text(root / "table6.md", markdown(results))
+
+
+def run(args: argparse.Namespace) -> int:
+    from acousticdiffusion.odasloop.odaslive import OdasDied, OdasliveMissing, find_odaslive
+    from acousticdiffusion.odasloop.plots import plot_trial
+    from acousticdiffusion.odasloop.scene import resolve_scene, shipped_scenes
+    from acousticdiffusion.odasloop.score import summary_row
+    from acousticdiffusion.odasloop.trial import TrialSettings, run_trial
+    from acousticdiffusion.tomlconfig import ConfigError
+
+    if args.table is not None:
+        try:
+            print(write_table(args.table).read_text())
+        except FileNotFoundError as exc:
+            log.error("%s", exc)
+            return 2
+        return 0
+    names = shipped_scenes() if args.all else args.scene
+    if not names:
+        log.error("give --scene NAME (shipped: %s) or --all", ", ".join(shipped_scenes()))
+        return 2
+    try:
+        binary = find_odaslive()
+        scenes = [resolve_scene(n) for n in names]
+    except (OdasliveMissing, ConfigError, ValueError) as exc:
+        log.error("%s", exc)
+        return 2
+    controllers = ("runtime", "odas-goal") if args.controller == "both" else (args.controller,)
+    for scene in scenes:
+        seeds = args.seed if args.seed is not None else (list(scene.seeds) if args.all else [0])
+        for seed in seeds:
+            for ctl in controllers:
+                folder = args.out / scene.name / f"seed{seed}" / ctl
+                if args.skip_done and (folder / "trial.json").is_file():
+                    continue
+                settings = TrialSettings(controller=ctl, pace=args.pace, seed=seed, duration_s=args.duration,
+                                         policy=args.policy, kill_odas_at_s=args.kill_odas_at)
+                t0 = time.monotonic()
+                try:
+                    res = run_trial(scene, settings, folder, binary)
+                except (OdasDied, RuntimeError, ValueError, OSError) as exc:
+                    log.error("%s seed %d %s: %s", scene.name, seed, ctl, exc)
+                    return 1
+                plot_trial(res, folder / "trial.png")
+                row = summary_row(res)
+                print(f"{scene.name} seed {seed} {ctl}: {json.dumps(row)}; render {res['render_cpu_s_per_audio_s']:.3f} "
+                      f"CPU s per audio s; late hops {res['pacing']['late_hops']} of {res['pacing']['hops']}; "
+                      f"{time.monotonic() - t0:.0f} s -> {folder}", flush=True)
+    if args.all or len(scenes) * len(controllers) > 1:
+        print(f"Table VI: {write_table(args.out)}")
+    return 0
