@@ -98,3 +98,14 @@ def test_eval_quick_writes_every_table_and_plot(tmp_path: Path) -> None:
         assert title in md
     for png in res["figures"].values():
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_eval_keeps_the_sections_other_commands_write(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from acousticdiffusion.eval.cli import kept_sections
+
+    p = tmp_path / "results.md"
+    assert kept_sections(p) == ""
+    p.write_text("# Results\n\n### Table III\nold\n\n### Table VI: real ODAS in the loop\nrows\n")
+    assert kept_sections(p) == "\n### Table VI: real ODAS in the loop\nrows\n"
+    p.write_text("# Results\n\n### Table III\nold\n")
+    assert kept_sections(p) == ""

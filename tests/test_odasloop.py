@@ -418,6 +418,11 @@ def test_table_vi_rows_and_winner() -> None:
     c = comparison(rs)
     assert c[0]["winner"] == "odas-goal" and c[0]["delta_final_m"] == 2.0
     assert totals(rs)["runtime"]["late_hops"] == 2
+    tie = [_fake_result("x", "runtime", 0.5), _fake_result("x", "odas-goal", 0.52)]
+    tie[0]["approach"]["time_to_1m_s"], tie[1]["approach"]["time_to_1m_s"] = 30.0, 20.0
+    assert comparison(tie)[0]["winner"] == "odas-goal"  # as close at the end: the first within 1 m wins
+    tie[1]["approach"]["time_to_1m_s"] = None
+    assert comparison(tie)[0]["winner"] == "runtime"
 
 
 # ---- corpus -----------------------------------------------------------------------------------------

@@ -95,6 +95,19 @@ def closed_loop(model: Path, trials: int, duration_s: float, threads: int) -> tu
     return table5(results), results, scenes
 
 
+KEPT_HEADINGS = ("\n### Table VI",)
+"""Sections of results.md that other commands write (Table VI: ``acousticdiffusion odas-loop``); eval keeps them."""
+
+
+def kept_sections(path: Path) -> str:
+    """The part of an existing results.md from the first heading eval does not write, or ""."""
+    if not path.is_file():
+        return ""
+    text = path.read_text()
+    cuts = [text.index(h) for h in KEPT_HEADINGS if h in text]
+    return "\n" + text[min(cuts):].lstrip("\n") if cuts else ""
+
+
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.eval import plots
@@ -124,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                                "per_trial": {n: [dataclasses.replace(t, plans=[]).summary() for t in ts] for n, ts in trials.items()}},
                "figures": {k: str(v.relative_to(args.out)) for k, v in figs.items()}, "wall_s": time.monotonic() - t0}
     atomic.write_json(args.out / "results.json", results)
-    atomic.write_text(args.out / "results.md", markdown(results, quick=args.quick))
+    atomic.write_text(args.out / "results.md", markdown(results, quick=args.quick) + kept_sections(args.out / "results.md"))
     print(json.dumps({"table5": {n: {k: round(v, 2) for k, v in r.items() if k in ("mean_error_deg", "final_distance_mean_m")}
                                  for n, r in t5.items()}, "out": str(args.out)}))
     return 0

@@ -39,6 +39,23 @@ def markdown(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+TIE_M = 0.05
+
+
+def winner(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """Of two approaches ("runtime" = a, "odas-goal" = b): the one that ends closer (by more than
+    TIE_M); when both end as close, the one that came within 1 m first; else "tie"."""
+    d = a["final_distance_m"] - b["final_distance_m"]
+    if abs(d) > TIE_M:
+        return "runtime" if d < 0 else "odas-goal"
+    ta, tb = a["time_to_1m_s"], b["time_to_1m_s"]
+    if ta is None and tb is None or ta == tb:
+        return "tie"
+    if tb is None or (ta is not None and ta < tb):
+        return "runtime"
+    return "odas-goal"
+
+
 def comparison(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per scene x seed: final distance of the runtime minus the baseline's (negative: runtime closer)."""
     by: dict[tuple[str, int], dict[str, dict[str, Any]]] = {}
@@ -51,7 +68,7 @@ def comparison(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
             out.append({"scene": scene, "seed": seed, "runtime_final_m": a["final_distance_m"],
                         "odas_goal_final_m": b["final_distance_m"],
                         "delta_final_m": a["final_distance_m"] - b["final_distance_m"],
-                        "winner": "runtime" if a["final_distance_m"] < b["final_distance_m"] else "odas-goal"})
+                        "runtime_t1m_s": a["time_to_1m_s"], "odas_goal_t1m_s": b["time_to_1m_s"], "winner": winner(a, b)})
     return out
 
 
