@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import socket
 import sys
 import textwrap
@@ -23,16 +22,14 @@ from acousticdiffusion.odasloop import score
 from acousticdiffusion.odasloop.array import ArrayGeometry, OdasProfile
 from acousticdiffusion.odasloop.odaslive import OdasDied, OdasliveMissing, find_odaslive
 from acousticdiffusion.odasloop.render import (
-    BLOCK,
     RoomRenderer,
-    SINC_HALF,
     _Images,
     early_rir,
     source_signal,
     to_s16le,
 )
 from acousticdiffusion.odasloop.robot import OdasGoalController, PathController, ScriptedMotion, Unicycle, UnicycleLimits
-from acousticdiffusion.odasloop.scene import LoopScene, RobotStart, RoomSpec, SourceSpec, load_scene, shipped_scenes, validate
+from acousticdiffusion.odasloop.scene import LoopScene, RoomSpec, load_scene, shipped_scenes, validate
 from acousticdiffusion.tomlconfig import ConfigError
 
 SLICE = Path(__file__).parent / "data" / "odas_corpus"
@@ -386,10 +383,18 @@ def test_trial_with_the_runtime_process_on_free_ports(tmp_path: Path, wav: Path)
     sc = _scene(tmp_path, wav)
     res = run_trial(sc, TrialSettings(controller="runtime", pace="realtime"), tmp_path / "rt", _fake_binary(tmp_path))
     cfg = (tmp_path / "rt" / "robot.toml").read_text()
-    assert "sst_port = 9000" not in cfg and "postfiltered_port = -1" in cfg
+    assert "sst_port = 0" in cfg and "postfiltered_port = -1" in cfg  # the runtime binds free ports itself
     assert res["runtime_exit"] == 0 and res["forward_failures"] == 0
     assert res["plans"] + res["holds"] > 0
     assert res["pacing"]["pace"] == "realtime" and res["pacing"]["blocks"] == 30
+
+
+def test_listening_ports_are_read_from_the_runtime_log() -> None:
+    from acousticdiffusion.odasloop.trial import listening_ports
+
+    assert listening_ports("2026 INFO starting\n") is None
+    line = "2026-01-01 INFO acousticdiffusion.runtime.run_cli: listening: {'ssl': 4001, 'sst': 4002, 'odometry': 4005, 'publish': None}\n"
+    assert listening_ports("x\n" + line) == {"ssl": 4001, "sst": 4002, "odometry": 4005, "publish": None}
 
 
 def test_odas_loop_cli_without_odaslive_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, caplog) -> None:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.sim.follower import FollowerConfig, PathFollower
+from acousticdiffusion.sim.follower import PathFollower
 
 log = logging.getLogger(__name__)
 
@@ -213,6 +213,3 @@ class ScriptedMotion:
     def close(self) -> None:
         pass
 
-
-__all__ = ["FollowerConfig", "OdasGoalController", "PathController", "ScriptedMotion", "Unicycle", "UnicycleLimits",
-           "straight_path"]

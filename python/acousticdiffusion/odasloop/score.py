@@ -11,7 +11,6 @@ track is the caller's, and which source each track follows (``associate``).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -127,6 +126,3 @@ def summary_row(result: dict[str, Any]) -> dict[str, Any]:
             "caller_tracked": r(o.get("caller_tracked"), 2), "most_active_on_caller": r(o.get("most_active_on_caller"), 2),
             "late_hops": result["pacing"]["late_hops"], "odas_restarts": result["odas_restarts"]}
 
-
-def finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None

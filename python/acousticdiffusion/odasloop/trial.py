@@ -14,7 +14,7 @@ controller's commands. odaslive's sinks pass through the recording tee to the sy
 
 When odaslive dies mid-trial it is restarted on the same profile (the audio of the gap is lost, as on
 a robot) and counted; ``max_restarts`` bounds that. Every port is picked free per trial, so several
-loops can run on one machine at once.
+loops can run on one machine at once (the runtime binds its own free ports and reports them).
 """
 
 from __future__ import annotations
@@ -82,34 +82,38 @@ class TrialSettings:
             raise ValueError("duration_s, kill_odas_at_s and max_restarts must be >= 0")
 
 
-def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def runtime_config_text(ssl: int, sst: int, sep: int, odom: int, path: int, policy: str, seed: int) -> str:
-    """The trial's runtime config: the defaults (configs/robot.toml) with this trial's ports and seed."""
+    """The trial's runtime config: the defaults (configs/robot.toml) with this trial's ports (0: the
+    runtime picks a free one) and seed."""
     return (f'[runtime]\npolicy = "{policy}"\nlog_dir = ""\nseed = {seed}\nstatus_every_s = 5.0\n\n'
             f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
             f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = -1\n')
 
 
+def listening_ports(log_text: str) -> dict[str, Any] | None:
+    """The ports in the runtime's ``listening: {...}`` log line, None before it is written."""
+    import ast
+
+    for line in log_text.splitlines():
+        if "listening: {" in line:
+            return ast.literal_eval(line[line.index("listening: ") + len("listening: "):])  # type: ignore[no-any-return]
+    return None
+
+
 class RuntimeProcess:
-    """``acousticdiffusion run`` as a separate process on free ports; odometry sent at 50 Hz."""
+    """``acousticdiffusion run`` as a separate process; it binds free ports itself (0 in its config)
+    and the ports it got are read from its ``listening:`` log line, so concurrent loops never race for
+    a port. Odometry is sent to it at 50 Hz."""
 
     def __init__(self, out: Path, policy: str, seed: int, path_port: int, pose: Any, timeout: float) -> None:
-        self.ports = {"ssl": free_port(), "sst": free_port(), "separated": free_port()}
-        self.odom_port = free_port(socket.SOCK_DGRAM)
-        cfg = atomic.write_text(out / "robot.toml", runtime_config_text(
-            self.ports["ssl"], self.ports["sst"], self.ports["separated"], self.odom_port, path_port, policy, seed))
+        cfg = atomic.write_text(out / "robot.toml", runtime_config_text(0, 0, 0, 0, path_port, policy, seed))
         self.log = out / "runtime.log"
         self._fh = self.log.open("wb")
         self.proc = subprocess.Popen([sys.executable, "-m", "acousticdiffusion.cli", "run", "--config", str(cfg),
                                       "--run-dir", str(out / "run")], stdout=self._fh, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL)
         deadline = time.monotonic() + timeout
-        while b"listening:" not in self.log.read_bytes():
+        while (ports := listening_ports(self.log.read_text(errors="replace"))) is None:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"the runtime exited with {self.proc.returncode} at start; see {self.log}:\n"
                                    + self.log.read_text(errors="replace")[-1500:])
@@ -117,6 +121,8 @@ class RuntimeProcess:
                 self.stop()
                 raise RuntimeError(f"the runtime did not start listening within {timeout:.0f} s; see {self.log}")
             time.sleep(0.2)
+        self.ports = {s: int(ports[s]) for s in ("ssl", "sst", "separated")}
+        self.odom_port = int(ports["odometry"])
         self._pose = pose
         self._stop = threading.Event()
         self._odom = threading.Thread(target=self._send_odometry, name="odometry", daemon=True)
