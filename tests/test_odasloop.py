@@ -442,7 +442,9 @@ def test_corpus_scenes_are_seeded_cover_every_class_and_split_by_scene() -> None
     assert {m.kind for _, m in a} == {"still", "turn", "drive"}
     assert {len(s.sources) for s, _ in a} == {1, 2, 3}
     assert all(0.2 <= s.room.rt60_s <= 0.8 for s, _ in a)
-    assert [split_of(i) for i in range(5)] == ["fit"] * 4 + ["val"]
+    assert sum(split_of(i) == "val" for i in range(50)) == 10
+    primary_val = {CLASSES[i % 10] for i in range(50) if split_of(i) == "val"}
+    assert primary_val == set(CLASSES)  # every class is the defining class of some val scene
     assert all(s.library_split == ("val" if split_of(i) == "val" else "train") for i, (s, _) in enumerate(a))
 
 

@@ -2,8 +2,9 @@
 
 Scene ``i`` of a corpus is drawn from ``(seed, i)``: a shoebox room (RT60 0.2-0.8 s), the robot
 still, turning in place or driving an arc, 1-3 sources (the ``i``-th class of ``CLASS_CYCLE`` always
-among them, so every class is covered evenly), levels and distances over a range. Every fifth scene
-is ``val`` (its sources play the val library's clips), the rest ``fit`` (train library clips). Each
+among them, so every class is covered evenly), levels and distances over a range. One scene in five
+is ``val`` (its sources play the val library's clips; ``split_of`` puts every class in both splits),
+the rest ``fit`` (train library clips). Each
 scene runs through the loop in lock-step with a real odaslive and no controller; what is kept per
 scene, in ``scenes/<id>/``:
 
@@ -57,7 +58,9 @@ class CorpusSpec:
 
 
 def split_of(i: int) -> str:
-    return "val" if i % VAL_EVERY == VAL_EVERY - 1 else "fit"
+    """One scene in ``VAL_EVERY`` is ``val``; the val slot shifts by one every ten scenes, so every
+    class (scene i holds class i mod 10) is in both splits (within every 50 scenes)."""
+    return "val" if (i % 10 + i // 10) % VAL_EVERY == VAL_EVERY - 1 else "fit"
 
 
 def role_of(cls: str) -> str:

@@ -64,6 +64,6 @@ def spectrogram_figure(root: Path, path: Path) -> Path:
         ax.set_title(f"separated track {tid}, {desc}", fontsize=9)
     axes[-1, 0].set_xlabel("seconds of the track's life")
     fig.tight_layout()
-    out = atomic.save_figure(fig, path, dpi=80)
+    out = atomic.save_figure(fig, path, dpi=60)
     plt.close(fig)
     return out
