@@ -113,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.eval import plots
     from acousticdiffusion.eval.offline import offline_tables, subset
+    from acousticdiffusion.resources import models_dir
     from acousticdiffusion.eval.report import markdown
     from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 
@@ -120,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         args = argparse.Namespace(**{**vars(args), "seeds": [0], "trials": 2, "duration": 8.0})
     models = _models(args)
     if not models:
-        log.error("no exported policy found (models/policy); give --model")
+        log.error("no exported policy found in %s; give --model", models_dir())
         return 2
     t0 = time.monotonic()
     layout, windows = _val_windows(args)
