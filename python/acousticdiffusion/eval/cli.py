@@ -96,10 +96,24 @@ def closed_loop(model: Path, trials: int, duration_s: float, threads: int) -> tu
     return table5(results), results, scenes
 
 
+KEPT_HEADINGS = ("\n### Table VI",)
+"""Sections of results.md that other commands write (Table VI: ``acousticdiffusion odas-loop``); eval keeps them."""
+
+
+def kept_sections(path: Path) -> str:
+    """The part of an existing results.md from the first heading eval does not write, or ""."""
+    if not path.is_file():
+        return ""
+    text = path.read_text()
+    cuts = [text.index(h) for h in KEPT_HEADINGS if h in text]
+    return "\n" + text[min(cuts):].lstrip("\n") if cuts else ""
+
+
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.eval import plots
     from acousticdiffusion.eval.offline import offline_tables, subset
+    from acousticdiffusion.resources import models_dir
     from acousticdiffusion.eval.report import markdown
     from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 
@@ -107,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         args = argparse.Namespace(**{**vars(args), "seeds": [0], "trials": 2, "duration": 8.0})
     models = _models(args)
     if not models:
-        log.error("no exported policy found (models/policy); give --model")
+        log.error("no exported policy found in %s; give --model", models_dir())
         return 2
     t0 = time.monotonic()
     layout, windows = _val_windows(args)
@@ -125,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                                "per_trial": {n: [dataclasses.replace(t, plans=[]).summary() for t in ts] for n, ts in trials.items()}},
                "figures": {k: str(v.relative_to(args.out)) for k, v in figs.items()}, "wall_s": time.monotonic() - t0}
     atomic.write_json(args.out / "results.json", results)
-    atomic.write_text(args.out / "results.md", markdown(results, quick=args.quick))
+    atomic.write_text(args.out / "results.md", markdown(results, quick=args.quick) + kept_sections(args.out / "results.md"))
     print(json.dumps({"table5": {n: {k: round(v, 2) for k, v in r.items() if k in ("mean_error_deg", "final_distance_mean_m")}
                                  for n, r in t5.items()}, "out": str(args.out)}))
     return 0
