@@ -90,9 +90,24 @@ def field_config_defaults() -> dict[str, float | int]: ...
 class OdasError(Exception):
     """ODAS link error: bad config, unreadable capture or socket failure (odas::OdasError)."""
 
+class OdasConfigError(OdasError):
+    """An invalid ODAS link or listener setting; the message names the field and the value."""
+
+class OdasBindError(OdasError):
+    """A listener port that cannot be bound (in use, not permitted, not local); names the port field."""
+
 # ``config`` dicts take the keys hop_size, sample_rate, max_message_bytes, extrinsic
-# (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy.
-# Event dicts have a "type" key: "ssl", "sst", "audio", "connected", "disconnected" or "error".
+# (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy,
+# max_timestamp_jump_s.
+# Event dicts have a "type" key: "ssl", "sst", "audio", "connected" (+ "peer", "reading": the
+# connection read then or None), "disconnected" (+ "reason", "was_read"), "handover" ("connection"
+# now read, "from", "reason") or "error" (+ "kind", "offset", "message").
+
+def check_host(host: str) -> None:
+    """An IP address or a host name, checked without a lookup; ``OdasConfigError`` otherwise."""
+
+def check_odas_config(config: dict[str, Any]) -> None:
+    """Validate a ``config`` dict; ``OdasConfigError`` names the field and the value."""
 
 def read_odas_capture(
     path: str, *, channels: int | None = None, sample_bits: int = 16, config: dict[str, Any] | None = None
@@ -115,8 +130,9 @@ class OdasStreamParser:
     @property
     def buffered(self) -> int: ...
 
-class OdasListener:
-    """TCP server ODAS connects to; ports None disable a stream, 0 picks a free port."""
+class OdasListenerSettings:
+    """Listener settings, validated on construction (nothing is bound); ``OdasConfigError`` names
+    the field and the value. Ports None disable a stream, 0 picks a free port."""
 
     def __init__(
         self,
@@ -130,8 +146,14 @@ class OdasListener:
         sample_bits: int = 16,
         queue_capacity: int = 8192,
         join_window: int = 1024,
+        takeover_idle_s: float = 0.2,
         config: dict[str, Any] | None = None,
     ) -> None: ...
+
+class OdasListener:
+    """TCP server ODAS connects to (docs/odas.md: connection policy); binds on construction."""
+
+    def __init__(self, settings: OdasListenerSettings) -> None: ...
     def port(self, stream: str) -> int | None: ...
     def next_event(self, timeout: float | None = None) -> dict[str, Any] | None: ...
     def poll(self, max_events: int = 4096) -> list[dict[str, Any]]: ...

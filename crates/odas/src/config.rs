@@ -69,6 +69,10 @@ pub struct OdasConfig {
     pub min_activity: f64,
     /// SSL potentials with energy below this are flagged inactive.
     pub min_energy: f64,
+    /// The listener drops a message whose `timeStamp` is more than this many seconds ahead of the
+    /// last one it accepted on that stream (ODAS stamps every hop, one after the other; a restart
+    /// starts again near 1, which is always accepted).
+    pub max_timestamp_jump_s: f64,
 }
 
 impl Default for OdasConfig {
@@ -81,6 +85,7 @@ impl Default for OdasConfig {
             near_vertical_elevation: 70f64.to_radians(),
             min_activity: 0.5,
             min_energy: 0.15,
+            max_timestamp_jump_s: 60.0,
         }
     }
 }
@@ -88,25 +93,18 @@ impl Default for OdasConfig {
 impl OdasConfig {
     /// Checks every field; the error names the field and the bad value.
     pub fn validate(&self) -> Result<()> {
-        fn bad(field: &'static str, value: impl ToString, reason: &'static str) -> Result<()> {
-            Err(OdasError::Config {
-                field,
-                value: value.to_string(),
-                reason,
-            })
-        }
         if self.hop_size == 0 {
-            return bad("hop_size", self.hop_size, "must be positive");
+            return OdasError::config("hop_size", self.hop_size, "must be positive");
         }
         if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
-            return bad(
+            return OdasError::config(
                 "sample_rate",
                 self.sample_rate,
                 "must be positive and finite",
             );
         }
         if self.max_message_bytes < 64 {
-            return bad(
+            return OdasError::config(
                 "max_message_bytes",
                 self.max_message_bytes,
                 "must be at least 64",
@@ -119,30 +117,47 @@ impl OdasConfig {
             ("extrinsic.yaw", e.yaw),
         ] {
             if !v.is_finite() {
-                return bad(field, v, "must be finite");
+                return OdasError::config(field, v, "must be finite");
             }
         }
         if e.translation.iter().any(|v| !v.is_finite()) {
-            return bad(
+            return OdasError::config(
                 "extrinsic.translation",
                 format!("{:?}", e.translation),
                 "must be finite",
             );
         }
         if !(self.near_vertical_elevation.is_finite()) {
-            return bad(
+            return OdasError::config(
                 "near_vertical_elevation",
                 self.near_vertical_elevation,
                 "must be finite",
             );
         }
         if !self.min_activity.is_finite() {
-            return bad("min_activity", self.min_activity, "must be finite");
+            return OdasError::config("min_activity", self.min_activity, "must be finite");
         }
         if !self.min_energy.is_finite() {
-            return bad("min_energy", self.min_energy, "must be finite");
+            return OdasError::config("min_energy", self.min_energy, "must be finite");
+        }
+        if !(self.max_timestamp_jump_s.is_finite() && self.max_timestamp_jump_s > 0.0) {
+            return OdasError::config(
+                "max_timestamp_jump_s",
+                self.max_timestamp_jump_s,
+                "must be positive and finite",
+            );
         }
         Ok(())
+    }
+
+    /// `max_timestamp_jump_s` in hops (at least 1).
+    pub fn max_timestamp_jump(&self) -> u64 {
+        let hops = (self.max_timestamp_jump_s * self.sample_rate / self.hop_size as f64).ceil();
+        if hops >= u64::MAX as f64 {
+            u64::MAX
+        } else {
+            (hops as u64).max(1)
+        }
     }
 
     /// Seconds of an ODAS `timeStamp` (a hop index): t = timeStamp * hop / fs.
@@ -186,6 +201,30 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("extrinsic.yaw = NaN"), "{e}");
+        let e = OdasConfig {
+            max_timestamp_jump_s: 0.0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("max_timestamp_jump_s = 0"), "{e}");
+    }
+
+    #[test]
+    fn max_timestamp_jump_is_in_hops() {
+        let c = OdasConfig::default();
+        assert_eq!(c.max_timestamp_jump(), 7500); // 60 s at 125 hops/s
+        let tiny = OdasConfig {
+            max_timestamp_jump_s: 1e-9,
+            ..Default::default()
+        };
+        assert_eq!(tiny.max_timestamp_jump(), 1);
+        let huge = OdasConfig {
+            max_timestamp_jump_s: 1e300,
+            ..Default::default()
+        };
+        assert_eq!(huge.max_timestamp_jump(), u64::MAX);
     }
 
     #[test]

@@ -40,6 +40,10 @@ pub struct StreamParser {
     pending_scan: Option<usize>,
     messages: u64,
     errors: u64,
+    /// Timestamp plausibility (off unless set): the largest forward jump accepted and the last
+    /// accepted timestamp.
+    max_jump: Option<u64>,
+    last_timestamp: Option<u64>,
 }
 
 impl StreamParser {
@@ -59,7 +63,43 @@ impl StreamParser {
             pending_scan: None,
             messages: 0,
             errors: 0,
+            max_jump: None,
+            last_timestamp: None,
         }
+    }
+
+    /// Drops (as a `TimestampJump` error) every message whose `timeStamp` is more than `max_jump`
+    /// ahead of the last accepted one; `last` continues the stream from elsewhere (an earlier
+    /// connection; None: the stream starts at 0, as ODAS does). Going back is always accepted
+    /// (ODAS restarted), so one bad message can neither move the stream ahead nor lock it out.
+    pub fn set_timestamp_guard(&mut self, max_jump: u64, last: Option<u64>) {
+        self.max_jump = Some(max_jump);
+        self.last_timestamp = last;
+    }
+
+    /// The `timeStamp` of the last message accepted (None before the first).
+    pub fn last_timestamp(&self) -> Option<u64> {
+        self.last_timestamp
+    }
+
+    /// A parsed message, or the error that drops it.
+    fn accept(&mut self, msg: Message, offset: u64) -> ParseEvent {
+        let ts = msg.timestamp();
+        if let Some(max_jump) = self.max_jump {
+            let previous = self.last_timestamp.unwrap_or(0);
+            if ts > previous.saturating_add(max_jump) {
+                self.errors += 1;
+                return Err(OdasError::TimestampJump {
+                    offset,
+                    timestamp: ts,
+                    previous,
+                    max_jump,
+                });
+            }
+        }
+        self.last_timestamp = Some(ts);
+        self.messages += 1;
+        Ok(msg)
     }
 
     pub fn kind(&self) -> StreamKind {
@@ -175,8 +215,8 @@ impl StreamParser {
                     let window = &slice[..slice.len().min(self.cap)];
                     match parse_message(self.kind, window) {
                         Ok((msg, end)) => {
-                            self.messages += 1;
-                            out.push(Ok(msg));
+                            let ev = self.accept(msg, self.base + pos as u64);
+                            out.push(ev);
                             pos += end;
                         }
                         Err(PErr::Incomplete) => {

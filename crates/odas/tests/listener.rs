@@ -182,8 +182,17 @@ fn never_closes_first_and_survives_a_malformed_message() {
     assert!(!l.status()[0].connected);
 }
 
+fn sst_timestamps(evs: &[LinkEvent]) -> Vec<u64> {
+    evs.iter()
+        .filter_map(|e| match e {
+            LinkEvent::Sst(m) => Some(m.timestamp),
+            _ => None,
+        })
+        .collect()
+}
+
 #[test]
-fn a_new_connection_replaces_a_silent_old_one() {
+fn a_new_connection_that_sends_replaces_a_silent_old_one() {
     let l = Listener::start(ephemeral()).unwrap();
     let port = l.port(Stream::Sst).unwrap();
     let sst = read("caller_only", "sst.json");
@@ -192,31 +201,209 @@ fn a_new_connection_replaces_a_silent_old_one() {
     old.write_all(msgs[0]).unwrap();
     collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
     let mut new = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    // The silent old connection yields after one read timeout.
     let evs = collect(&l, |e| {
         e.iter()
-            .any(|e| matches!(e, LinkEvent::Disconnected { connection: 1, .. }))
+            .any(|e| matches!(e, LinkEvent::Connected { connection: 2, .. }))
+    });
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Connected {
+            connection: 2,
+            reading: Some(1),
+            ..
+        }
+    )));
+    // The silent old connection yields once the new one has sent something (reported first).
+    new.write_all(msgs[5]).unwrap();
+    let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
+    let kinds: Vec<String> = evs
+        .iter()
+        .map(|e| match e {
+            LinkEvent::Error {
+                connection, error, ..
+            } => format!("error {connection} {}", error.kind()),
+            LinkEvent::Handover { from, to, .. } => format!("handover {from:?} {to}"),
+            LinkEvent::Sst(m) => format!("sst {}", m.timestamp),
+            e => format!("{e:?}"),
+        })
+        .collect();
+    // (The new one's bytes may be reported as waiting first: both take the takeover time.)
+    let kinds: Vec<&String> = kinds.iter().filter(|k| *k != "error 2 unread").collect();
+    assert_eq!(kinds, ["handover Some(1) 2", "sst 6"]);
+    assert_eq!(l.status()[1].waiting, 1);
+    // The old socket waits, unread and open; what it sends now is read if it takes the stream
+    // back, which it does once the new one idles.
+    old.write_all(msgs[1]).unwrap();
+    let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
+    assert_eq!(sst_timestamps(&evs), vec![2]);
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Handover {
+            from: Some(2),
+            to: 1,
+            ..
+        }
+    )));
+    assert_eq!(l.status()[1].connections, 2);
+}
+
+#[test]
+fn a_silent_client_cannot_take_a_stream_from_a_live_sender() {
+    // A takeover time far above any scheduling hiccup: the live sender below writes every 8 ms.
+    let l = Listener::start(ListenerConfig {
+        takeover_idle: Duration::from_secs(1),
+        ..ephemeral()
+    })
+    .unwrap();
+    let port = l.port(Stream::Sst).unwrap();
+    let sst = read("caller_only", "sst.json");
+    let msgs: Vec<Vec<u8>> = messages(&sst).into_iter().map(|m| m.to_vec()).collect();
+    let mut live = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    live.write_all(&msgs[0]).unwrap();
+    collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
+    // A client that connects and sends nothing, then one that sends garbage.
+    let silent = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    let mut garbage = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    garbage.write_all(b"not odas at all\n").unwrap();
+    // The live sender goes on for twice the takeover time.
+    for m in &msgs[1..250] {
+        live.write_all(m).unwrap();
+        std::thread::sleep(Duration::from_millis(8));
+    }
+    let evs = collect(&l, |e| sst_timestamps(e).len() == 249);
+    assert_eq!(sst_timestamps(&evs), (2..=250).collect::<Vec<_>>());
+    assert!(!evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Handover { .. } | LinkEvent::Disconnected { .. }
+    )));
+    // The garbage sender is reported once (its bytes waited longer than the takeover time), the
+    // silent one only by its connection event.
+    let unread: Vec<u64> = evs
+        .iter()
+        .filter_map(|e| match e {
+            LinkEvent::Error {
+                connection, error, ..
+            } if error.kind() == "unread" => Some(*connection),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(unread, vec![3]);
+    let st = l.status();
+    assert_eq!((st[1].connections, st[1].waiting), (3, 2));
+    // The live sender dies: the waiting client that sent bytes takes over, not the silent one.
+    drop(live);
+    let evs = collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Error { connection: 3, .. }))
+    });
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Disconnected {
+            connection: 1,
+            was_read: true,
+            ..
+        }
+    )));
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Handover {
+            from: Some(1),
+            to: 3,
+            ..
+        }
+    )));
+    drop(silent);
+    let evs = collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Disconnected { connection: 2, .. }))
+    });
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Disconnected {
+            connection: 2,
+            was_read: false,
+            ..
+        }
+    )));
+}
+
+#[test]
+fn odas_takes_a_stream_from_a_silent_client_that_connected_first() {
+    let l = Listener::start(ephemeral()).unwrap();
+    let port = l.port(Stream::Ssl).unwrap();
+    let ssl = read("caller_only", "ssl.json");
+    let msgs = messages(&ssl);
+    let squatter = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Connected { reading: None, .. }))
+    });
+    let mut odas = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    for m in &msgs[..5] {
+        odas.write_all(m).unwrap();
+    }
+    let evs = collect(&l, |e| {
+        e.iter().filter(|e| matches!(e, LinkEvent::Ssl(_))).count() == 5
+    });
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        LinkEvent::Handover {
+            from: Some(1),
+            to: 2,
+            ..
+        }
+    )));
+    let st = l.status();
+    assert!(st[0].connected && st[0].waiting == 1);
+    drop(squatter);
+}
+
+#[test]
+fn timestamps_far_ahead_are_dropped_across_connections_and_restarts_pass() {
+    let l = Listener::start(ephemeral()).unwrap();
+    let port = l.port(Stream::Ssl).unwrap();
+    let msg = |ts: u64| {
+        format!("{{\n    \"timeStamp\": {ts},\n    \"src\": [\n        {{ \"x\": 0.1, \"y\": 0.0, \"z\": 0.99, \"E\": 0.3 }}\n    ]\n}}\n")
+    };
+    let mut a = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    for ts in [1u64, 2, 1_000_000_000, 3] {
+        a.write_all(msg(ts).as_bytes()).unwrap();
+    }
+    drop(a);
+    let evs = collect(&l, |e| {
+        e.iter()
+            .any(|e| matches!(e, LinkEvent::Disconnected { .. }))
+    });
+    let ts: Vec<u64> = evs
+        .iter()
+        .filter_map(|e| match e {
+            LinkEvent::Ssl(m) => Some(m.timestamp),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ts, vec![1, 2, 3]);
+    let jumps: Vec<String> = evs
+        .iter()
+        .filter_map(|e| match e {
+            LinkEvent::Error { error, .. } if error.kind() == "timestamp_jump" => {
+                Some(error.to_string())
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(jumps.len(), 1);
+    assert!(jumps[0].contains("timeStamp 1000000000"), "{}", jumps[0]);
+    // A new connection is checked against the stream's last timestamp (3), and may restart at 1.
+    let mut b = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    for ts in [2_000_000_000u64, 1, 2] {
+        b.write_all(msg(ts).as_bytes()).unwrap();
+    }
+    let evs = collect(&l, |e| {
+        e.iter().filter(|e| matches!(e, LinkEvent::Ssl(_))).count() == 2
     });
     assert!(evs
         .iter()
-        .any(|e| matches!(e, LinkEvent::Connected { connection: 2, .. })));
-    // The old socket is drained, not parsed, and not closed by us.
-    old.write_all(msgs[1]).unwrap();
-    new.write_all(msgs[5]).unwrap();
-    let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
-    let ts: Vec<u64> = evs
-        .iter()
-        .filter_map(|e| {
-            if let LinkEvent::Sst(m) = e {
-                Some(m.timestamp)
-            } else {
-                None
-            }
-        })
-        .collect();
-    assert_eq!(ts, vec![6]);
-    old.write_all(msgs[2]).unwrap(); // still writable: the listener did not close it
-    assert_eq!(l.status()[1].connections, 2);
+        .any(|e| matches!(e, LinkEvent::Error { error, .. } if error.kind() == "timestamp_jump")));
 }
 
 #[test]
@@ -306,6 +493,9 @@ fn a_taken_port_is_an_error_naming_it() {
         postfiltered_port: None,
         ..Default::default()
     };
-    let err = Listener::start(cfg).err().unwrap().to_string();
-    assert!(err.contains("ssl port"), "{err}");
+    let err = Listener::start(cfg).err().unwrap();
+    assert_eq!(err.kind(), "bind");
+    let msg = err.to_string();
+    let port = a.port(Stream::Ssl).unwrap();
+    assert!(msg.contains(&format!("ssl_port = {port}")), "{msg}");
 }

@@ -342,6 +342,65 @@ fn byte_at_a_time_equals_one_piece() {
     assert_eq!(errors(&a).len(), 1); // the cut at 40 000 bytes leaves a truncated last message
 }
 
+#[test]
+fn the_timestamp_guard_drops_forward_jumps_and_accepts_restarts() {
+    // 1 and 2, a message 1e9 hops ahead (92 days at 8 ms), the stream going on, an ODAS restart.
+    let text = [
+        ssl(1),
+        ssl(2),
+        ssl(1_000_000_000),
+        ssl(3),
+        ssl(4),
+        ssl(1),
+        ssl(2),
+    ]
+    .concat();
+    let mut p = StreamParser::new(StreamKind::Ssl);
+    p.set_timestamp_guard(7500, None);
+    let mut out = Vec::new();
+    p.feed(text.as_bytes(), &mut out);
+    p.finish(&mut out);
+    assert_eq!(timestamps(&out), vec![1, 2, 3, 4, 1, 2]);
+    let errs = errors(&out);
+    assert_eq!(errs.len(), 1);
+    let at = text.find("{\n    \"timeStamp\": 1000000000").unwrap() as u64;
+    assert!(
+        matches!(errs[0], OdasError::TimestampJump { offset, timestamp: 1_000_000_000, previous: 2, max_jump: 7500 } if *offset == at),
+        "{:?}",
+        errs[0]
+    );
+    assert_eq!(errs[0].kind(), "timestamp_jump");
+    let msg = errs[0].to_string();
+    assert!(
+        msg.contains("timeStamp 1000000000") && msg.contains(&format!("byte {at}")),
+        "{msg}"
+    );
+    assert_eq!(p.last_timestamp(), Some(2));
+}
+
+#[test]
+fn the_timestamp_guard_continues_across_parsers_and_checks_the_first_message() {
+    // A new connection's parser starts from the stream's last accepted timestamp.
+    let mut out = Vec::new();
+    let mut p = StreamParser::new(StreamKind::Ssl);
+    p.set_timestamp_guard(100, Some(500));
+    p.feed([ssl(601), ssl(550)].concat().as_bytes(), &mut out);
+    assert_eq!(timestamps(&out), vec![550]);
+    // A fresh stream starts at 0: a first message far ahead is dropped too.
+    let mut out = Vec::new();
+    let mut p = StreamParser::new(StreamKind::Ssl);
+    p.set_timestamp_guard(100, None);
+    p.feed([ssl(101), ssl(100)].concat().as_bytes(), &mut out);
+    assert_eq!(timestamps(&out), vec![100]);
+    // Without the guard (captures, parse_all) every timestamp is accepted.
+    let all = parse_all(
+        StreamKind::Ssl,
+        1 << 16,
+        [ssl(1), ssl(1_000_000_000)].concat().as_bytes(),
+    );
+    assert_eq!(timestamps(&all), vec![1, 1_000_000_000]);
+}
+
 fn reference(kind: StreamKind, data: &[u8]) -> Vec<Message> {
     messages(&parse_all(kind, 64 * 1024, data))
 }

@@ -16,9 +16,27 @@ create_exception!(
     "ODAS link error (odas::OdasError): bad config, unreadable capture, socket failure; the message names the value, field or byte offset."
 );
 
-/// Map the odas core's error enum to its Python class.
+create_exception!(
+    _core,
+    OdasConfigError,
+    OdasError,
+    "An invalid ODAS link or listener setting (odas::OdasError::Config); the message names the field and the value."
+);
+
+create_exception!(
+    _core,
+    OdasBindError,
+    OdasError,
+    "A listener port that cannot be bound: in use, not permitted or not a local address (odas::OdasError::Bind); the message names the port field and value."
+);
+
+/// Map the odas core's error enum to its Python class, per variant.
 pub fn odas_err(e: odas::OdasError) -> PyErr {
-    OdasError::new_err(e.to_string())
+    match e {
+        odas::OdasError::Config { .. } => OdasConfigError::new_err(e.to_string()),
+        odas::OdasError::Bind { .. } => OdasBindError::new_err(e.to_string()),
+        _ => OdasError::new_err(e.to_string()),
+    }
 }
 
 /// Map the field core's error enum to its Python class; the message names the field and value.

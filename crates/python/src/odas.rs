@@ -14,10 +14,10 @@ use odas::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{odas_err, OdasError};
+use crate::errors::{odas_err, OdasBindError, OdasConfigError, OdasError};
 
 const CONFIG_KEYS: &str =
-    "hop_size, sample_rate, max_message_bytes, extrinsic, near_vertical_elevation, min_activity, min_energy";
+    "hop_size, sample_rate, max_message_bytes, extrinsic, near_vertical_elevation, min_activity, min_energy, max_timestamp_jump_s";
 
 /// The core config from a dict of keyword values (missing keys keep the defaults).
 fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
@@ -25,7 +25,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
     let Some(d) = config else { return Ok(cfg) };
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        let bad = |e: PyErr| OdasError::new_err(format!("config key `{key}` = {v}: {e}"));
+        let bad = |e: PyErr| OdasConfigError::new_err(format!("config key `{key}` = {v}: {e}"));
         match key.as_str() {
             "hop_size" => cfg.hop_size = v.extract().map_err(bad)?,
             "sample_rate" => cfg.sample_rate = v.extract().map_err(bad)?,
@@ -33,6 +33,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
             "near_vertical_elevation" => cfg.near_vertical_elevation = v.extract().map_err(bad)?,
             "min_activity" => cfg.min_activity = v.extract().map_err(bad)?,
             "min_energy" => cfg.min_energy = v.extract().map_err(bad)?,
+            "max_timestamp_jump_s" => cfg.max_timestamp_jump_s = v.extract().map_err(bad)?,
             "extrinsic" => {
                 let (tx, ty, tz, roll, pitch, yaw): (f64, f64, f64, f64, f64, f64) =
                     v.extract().map_err(bad)?;
@@ -44,7 +45,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
                 };
             }
             _ => {
-                return Err(OdasError::new_err(format!(
+                return Err(OdasConfigError::new_err(format!(
                     "unknown config key `{key}` (known: {CONFIG_KEYS})"
                 )))
             }
@@ -502,6 +503,7 @@ fn parse_event<'py>(
         Err(e) => {
             let d = PyDict::new(py);
             d.set_item("type", "error")?;
+            d.set_item("kind", e.kind())?;
             d.set_item("offset", e.offset())?;
             d.set_item("message", e.to_string())?;
             Ok(d)
@@ -535,17 +537,32 @@ fn link_event<'py>(
             stream,
             connection,
             peer,
+            reading,
         } => {
             let d = connection_dict(py, "connected", stream, connection)?;
             d.set_item("peer", peer)?;
+            d.set_item("reading", reading)?;
             d
         }
         LinkEvent::Disconnected {
             stream,
             connection,
             reason,
+            was_read,
         } => {
             let d = connection_dict(py, "disconnected", stream, connection)?;
+            d.set_item("reason", reason)?;
+            d.set_item("was_read", was_read)?;
+            d
+        }
+        LinkEvent::Handover {
+            stream,
+            from,
+            to,
+            reason,
+        } => {
+            let d = connection_dict(py, "handover", stream, to)?;
+            d.set_item("from", from)?;
             d.set_item("reason", reason)?;
             d
         }
@@ -555,6 +572,7 @@ fn link_event<'py>(
             error,
         } => {
             let d = connection_dict(py, "error", stream, connection)?;
+            d.set_item("kind", error.kind())?;
             d.set_item("offset", error.offset())?;
             d.set_item("message", error.to_string())?;
             d
@@ -629,13 +647,88 @@ fn status_dict<'py>(py: Python<'py>, s: &StreamStatus) -> PyResult<Bound<'py, Py
     d.set_item("connected", s.connected)?;
     d.set_item("peer", s.peer.clone())?;
     d.set_item("connections", s.connections)?;
+    d.set_item("waiting", s.waiting)?;
     d.set_item("bytes", s.bytes)?;
     d.set_item("messages", s.messages)?;
     d.set_item("errors", s.errors)?;
     Ok(d)
 }
 
-/// The TCP server ODAS connects to. Ports: None disables a stream, 0 picks a free one.
+/// Checks an ODAS config dict (the keys of `config=` elsewhere); raises `OdasConfigError` naming
+/// the field and the value.
+#[pyfunction]
+fn check_odas_config(config: &Bound<'_, PyDict>) -> PyResult<()> {
+    odas_config(Some(config)).map(|_| ())
+}
+
+/// Checks a host to listen on (an IP address or a host name) without a lookup; raises
+/// `OdasConfigError` naming the value.
+#[pyfunction]
+fn check_host(host: &str) -> PyResult<()> {
+    odas::listener::check_host(host).map_err(odas_err)
+}
+
+/// Where and how the listener listens, validated on construction (nothing is bound):
+/// `OdasConfigError` names the field and the value. Ports: None disables a stream, 0 picks a free
+/// one.
+#[pyclass(
+    name = "OdasListenerSettings",
+    module = "acousticdiffusion._core",
+    frozen
+)]
+pub struct PyListenerSettings {
+    inner: ListenerConfig,
+}
+
+#[pymethods]
+impl PyListenerSettings {
+    #[new]
+    #[pyo3(signature = (*, host="127.0.0.1".to_string(), ssl_port=Some(9001), sst_port=Some(9000), separated_port=Some(10000),
+        postfiltered_port=Some(10010), channels=4, sample_bits=16, queue_capacity=8192, join_window=1024, takeover_idle_s=0.2,
+        config=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        host: String,
+        ssl_port: Option<u16>,
+        sst_port: Option<u16>,
+        separated_port: Option<u16>,
+        postfiltered_port: Option<u16>,
+        channels: usize,
+        sample_bits: u32,
+        queue_capacity: usize,
+        join_window: usize,
+        takeover_idle_s: f64,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        // (Only what a Duration cannot hold is refused here; `validate` checks the range.)
+        if !(takeover_idle_s.is_finite() && (0.0..=1e6).contains(&takeover_idle_s)) {
+            return Err(OdasConfigError::new_err(format!(
+                "invalid config takeover_idle_s = {takeover_idle_s}: must be 0.01..=60 seconds"
+            )));
+        }
+        let inner = ListenerConfig {
+            host,
+            ssl_port,
+            sst_port,
+            separated_port,
+            postfiltered_port,
+            channels,
+            format: sample_format(sample_bits)?,
+            odas: odas_config(config)?,
+            queue_capacity,
+            join_window,
+            takeover_idle: Duration::from_secs_f64(takeover_idle_s),
+        };
+        inner.validate().map_err(odas_err)?;
+        Ok(PyListenerSettings { inner })
+    }
+
+    fn __repr__(&self) -> String {
+        format!("OdasListenerSettings({:?})", self.inner)
+    }
+}
+
+/// The TCP server ODAS connects to, with validated settings.
 #[pyclass(name = "OdasListener", module = "acousticdiffusion._core")]
 pub struct PyListener {
     inner: Option<Listener>,
@@ -653,35 +746,9 @@ impl PyListener {
 #[pymethods]
 impl PyListener {
     #[new]
-    #[pyo3(signature = (*, host="127.0.0.1".to_string(), ssl_port=Some(9001), sst_port=Some(9000), separated_port=Some(10000),
-        postfiltered_port=Some(10010), channels=4, sample_bits=16, queue_capacity=8192, join_window=1024, config=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        host: String,
-        ssl_port: Option<u16>,
-        sst_port: Option<u16>,
-        separated_port: Option<u16>,
-        postfiltered_port: Option<u16>,
-        channels: usize,
-        sample_bits: u32,
-        queue_capacity: usize,
-        join_window: usize,
-        config: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        let cfg = odas_config(config)?;
-        let lc = ListenerConfig {
-            host,
-            ssl_port,
-            sst_port,
-            separated_port,
-            postfiltered_port,
-            channels,
-            format: sample_format(sample_bits)?,
-            odas: cfg.clone(),
-            queue_capacity,
-            join_window,
-        };
+    fn new(py: Python<'_>, settings: &PyListenerSettings) -> PyResult<Self> {
+        let lc = settings.inner.clone();
+        let cfg = lc.odas.clone();
         let inner = py.detach(|| Listener::start(lc)).map_err(odas_err)?;
         Ok(PyListener {
             inner: Some(inner),
@@ -776,6 +843,11 @@ impl PyListener {
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OdasError", m.py().get_type::<OdasError>())?;
+    m.add("OdasConfigError", m.py().get_type::<OdasConfigError>())?;
+    m.add("OdasBindError", m.py().get_type::<OdasBindError>())?;
+    m.add_function(wrap_pyfunction!(check_odas_config, m)?)?;
+    m.add_function(wrap_pyfunction!(check_host, m)?)?;
+    m.add_class::<PyListenerSettings>()?;
     m.add_function(wrap_pyfunction!(read_odas_capture, m)?)?;
     m.add_function(wrap_pyfunction!(parse_odas, m)?)?;
     m.add_class::<PyStreamParser>()?;

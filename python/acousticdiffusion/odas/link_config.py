@@ -8,10 +8,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from acousticdiffusion import tomlconfig
+from acousticdiffusion import _core, tomlconfig
+
+
+def _checked(table: str, check: Callable[[], object]) -> None:
+    """Run the compiled core's validation; its error (naming the field and value) as a ConfigError."""
+    try:
+        check()
+    except _core.OdasConfigError as exc:
+        raise tomlconfig.ConfigError(f"[{table}] {exc}") from None
+    except (TypeError, OverflowError) as exc:
+        raise tomlconfig.ConfigError(f"[{table}] a value has the wrong type or range: {exc}") from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +47,12 @@ class OdasConfig:
     """SST slots below this activity are flagged inactive."""
     min_energy: float = 0.15
     """SSL potentials below this energy are flagged inactive (idle noise peaks sit near 0.08)."""
+    max_timestamp_jump_s: float = 60.0
+    """The listener drops a message whose timeStamp is more than this far ahead of the last one of
+    its stream (ODAS stamps every hop in turn; a restart goes back near 1, which always passes)."""
+
+    def __post_init__(self) -> None:
+        _checked("odas", lambda: _core.check_odas_config(self.core_dict()))
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "odas") -> OdasConfig:
@@ -52,6 +69,7 @@ class OdasConfig:
             "near_vertical_elevation": self.near_vertical_elevation,
             "min_activity": self.min_activity,
             "min_energy": self.min_energy,
+            "max_timestamp_jump_s": self.max_timestamp_jump_s,
         }
 
     def time_of(self, timestamp: int) -> float:
@@ -77,10 +95,36 @@ class ListenerSettings:
     """16 or 32 (the ``nBits`` of ODAS's separated/postfiltered sinks)."""
     queue_capacity: int = 8192
     join_window: int = 1024
+    takeover_idle_s: float = 0.2
+    """A waiting connection that sends takes a stream from one that delivered nothing for this long
+    (docs/odas.md: connection policy)."""
+
+    def __post_init__(self) -> None:
+        for key in ("ssl_port", "sst_port", "separated_port", "postfiltered_port"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or not -1 <= v <= 65535:
+                raise tomlconfig.ConfigError(f"[odas_listener] `{key}` = {v!r}: must be -1 (disabled), 0 (any free "
+                                             "port) or a port in 1..65535")
+        for key in ("channels", "sample_bits", "queue_capacity", "join_window"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 1 << 32:
+                raise tomlconfig.ConfigError(f"[odas_listener] `{key}` = {v!r}: must be a positive integer")
+        _checked("odas_listener", self.core)
+
+    def core(self, config: OdasConfig | None = None) -> _core.OdasListenerSettings:
+        """The compiled listener's settings (validated; ``config`` gives hop size and message cap)."""
+        return _core.OdasListenerSettings(
+            host=self.host, ssl_port=self.port_or_none(self.ssl_port), sst_port=self.port_or_none(self.sst_port),
+            separated_port=self.port_or_none(self.separated_port),
+            postfiltered_port=self.port_or_none(self.postfiltered_port), channels=self.channels,
+            sample_bits=self.sample_bits, queue_capacity=self.queue_capacity, join_window=self.join_window,
+            takeover_idle_s=self.takeover_idle_s, config=(config or OdasConfig()).core_dict())
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "odas_listener") -> ListenerSettings:
         return tomlconfig.load(cls, path, section)
 
     def port_or_none(self, port: int) -> int | None:
-        return None if port < 0 else port
+        """-1 (disabled) as None."""
+        return None if port == -1 else port
+

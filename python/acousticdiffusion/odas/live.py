@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+from acousticdiffusion.tomlconfig import ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -69,23 +70,43 @@ class AudioEvent:
 
 @dataclasses.dataclass(frozen=True)
 class ConnectionEvent:
+    """A connection was accepted (``connected``) or ended. The listener reads one connection per
+    stream at a time (docs/odas.md: connection policy): ``reading`` is the connection that had the
+    stream when this one was accepted (None: nobody, this one reads at once; else this one waits);
+    ``was_read`` says whether an ended connection had the stream."""
+
     stream: str
     connection: int
     connected: bool
     detail: str  # the peer address, or why the connection ended
+    reading: int | None = None
+    was_read: bool = True
+
+
+@dataclasses.dataclass(frozen=True)
+class HandoverEvent:
+    """The stream passed from connection ``previous`` (None: nobody was read) to ``connection``."""
+
+    stream: str
+    connection: int
+    previous: int | None
+    reason: str
 
 
 @dataclasses.dataclass(frozen=True)
 class ErrorEvent:
-    """A malformed message or partial hop; the stream goes on."""
+    """A malformed message, an implausible timeStamp, a partial hop, or bytes from a connection
+    that waits; the stream goes on. ``kind`` names the variant ("parse", "too_large", "garbage",
+    "truncated", "audio", "timestamp_jump", "unread")."""
 
     stream: str
     connection: int | None
     offset: int | None
     message: str
+    kind: str = ""
 
 
-LinkEvent = Union[SslEvent, SstEvent, AudioEvent, ConnectionEvent, ErrorEvent]
+LinkEvent = Union[SslEvent, SstEvent, AudioEvent, ConnectionEvent, HandoverEvent, ErrorEvent]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +116,7 @@ class StreamStatus:
     connected: bool
     peer: str | None
     connections: int
+    waiting: int
     bytes: int
     messages: int
     errors: int
@@ -110,33 +132,28 @@ def to_event(d: dict[str, Any]) -> LinkEvent:
     if kind == "audio":
         return AudioEvent(**d)
     if kind == "connected":
-        return ConnectionEvent(d["stream"], d["connection"], True, d["peer"])
+        return ConnectionEvent(d["stream"], d["connection"], True, d["peer"], reading=d["reading"])
     if kind == "disconnected":
-        return ConnectionEvent(d["stream"], d["connection"], False, d["reason"])
+        return ConnectionEvent(d["stream"], d["connection"], False, d["reason"], was_read=d["was_read"])
+    if kind == "handover":
+        return HandoverEvent(d["stream"], d["connection"], d["from"], d["reason"])
     if kind == "error":
-        return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"])
+        return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"], d.get("kind", ""))
     raise ValueError(f"unknown event type {kind!r}")
 
 
 class OdasLink:
-    """Listens for ODAS on the configured ports until ``close()`` (also a context manager)."""
+    """Listens for ODAS on the configured ports until ``close()`` (also a context manager). A port
+    that cannot be bound is a ``ConfigError`` naming the port key and value."""
 
     def __init__(self, settings: ListenerSettings | None = None, config: OdasConfig | None = None) -> None:
         s = settings or ListenerSettings()
         self.settings = s
         self.config = config or OdasConfig()
-        self._listener = _core.OdasListener(
-            host=s.host,
-            ssl_port=s.port_or_none(s.ssl_port),
-            sst_port=s.port_or_none(s.sst_port),
-            separated_port=s.port_or_none(s.separated_port),
-            postfiltered_port=s.port_or_none(s.postfiltered_port),
-            channels=s.channels,
-            sample_bits=s.sample_bits,
-            queue_capacity=s.queue_capacity,
-            join_window=s.join_window,
-            config=self.config.core_dict(),
-        )
+        try:
+            self._listener = _core.OdasListener(s.core(self.config))
+        except (_core.OdasConfigError, _core.OdasBindError) as exc:  # a port in use, a host that is not local
+            raise ConfigError(f"[odas_listener] {exc}") from None
         log.info("ODAS listener on %s: %s", s.host, self.ports())
 
     def ports(self) -> dict[str, int | None]:
@@ -161,6 +178,8 @@ class OdasLink:
             if isinstance(ev, ConnectionEvent):
                 log.info("ODAS %s connection %d %s: %s", ev.stream, ev.connection,
                          "up" if ev.connected else "down", ev.detail)
+            elif isinstance(ev, HandoverEvent):
+                log.warning("ODAS %s: connection %d now read: %s", ev.stream, ev.connection, ev.reason)
             elif isinstance(ev, ErrorEvent):
                 log.warning("ODAS %s: %s", ev.stream, ev.message)
             yield ev
