@@ -8,9 +8,12 @@ odometry comes from; ``[publish]`` where paths go; ``[odas_listener]`` the ports
 from __future__ import annotations
 
 import dataclasses
+import errno
 import math
+import socket
 from pathlib import Path
 
+from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
 from acousticdiffusion.tomlconfig import ConfigError, load_tables
 from acousticdiffusion.windows.builder import WindowConfig
@@ -23,6 +26,28 @@ def _positive(table: str, obj: object, *names: str) -> None:
         v = getattr(obj, name)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ConfigError(f"[{table}] `{name}` = {v!r}: must be a finite number > 0")
+
+
+def check_host(table: str, host: str) -> None:
+    """An IP address or a host name, checked without a lookup (the ODAS listener's rule)."""
+    try:
+        _core.check_host(host)
+    except _core.OdasConfigError as exc:
+        raise ConfigError(f"[{table}] {exc}") from None
+
+
+def check_port(table: str, key: str, port: object, disable: bool = False) -> None:
+    lo = -1 if disable else 0
+    if isinstance(port, bool) or not isinstance(port, int) or not lo <= port <= 65535:
+        also = ", -1 disables the stream" if disable else ""
+        raise ConfigError(f"[{table}] `{key}` = {port!r}: must be an integer in 0..65535 (0: any free port{also})")
+
+
+def bind_error(table: str, host: str, port: int, exc: OSError) -> ConfigError:
+    """A socket that cannot be bound, as a config error naming the key and value to change."""
+    if isinstance(exc, socket.gaierror) or exc.errno == errno.EADDRNOTAVAIL:
+        return ConfigError(f"[{table}] `host` = {host!r}: cannot listen there ({exc.strerror or exc})")
+    return ConfigError(f"[{table}] `port` = {port}: cannot listen on {host}:{port} ({exc.strerror or exc})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,12 +106,21 @@ class OdometryConfig:
     port: int = 9100
     """UDP: the port datagrams are sent to; TCP: the port the runtime listens on (0: any free port)."""
     topic: str = "/odom"
+    max_line_bytes: int = 4096
+    """A longer line is dropped unread (a sample is about 50 bytes)."""
+    sender_timeout_s: float = 0.2
+    """One sender feeds odometry; another one's samples are taken after this long without a sample
+    from it (UDP: per source address; TCP: per connection, at once when it closes)."""
 
     def __post_init__(self) -> None:
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"[odometry] `transport` = {self.transport!r}: must be one of {TRANSPORTS}")
-        if not 0 <= self.port <= 65535:
-            raise ConfigError(f"[odometry] `port` = {self.port}: must be in 0..65535")
+        check_host("odometry", self.host)
+        check_port("odometry", "port", self.port)
+        if isinstance(self.max_line_bytes, bool) or not isinstance(self.max_line_bytes, int) \
+                or not 64 <= self.max_line_bytes <= 1 << 20:
+            raise ConfigError(f"[odometry] `max_line_bytes` = {self.max_line_bytes!r}: must be an integer in 64..1048576")
+        _positive("odometry", self, "sender_timeout_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,8 +137,10 @@ class PublishConfig:
     def __post_init__(self) -> None:
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"[publish] `transport` = {self.transport!r}: must be one of {TRANSPORTS}")
-        if not 0 <= self.port <= 65535:
-            raise ConfigError(f"[publish] `port` = {self.port}: must be in 0..65535")
+        check_host("publish", self.host)
+        check_port("publish", "port", self.port)
+        if self.transport == "udp" and self.port == 0:
+            raise ConfigError("[publish] `port` = 0: UDP paths are sent to this port; give the receiver's port")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,6 +151,12 @@ class RuntimeConfig:
     odas_listener: ListenerSettings = ListenerSettings()
     odas: OdasConfig = OdasConfig()
     windows: WindowConfig = WindowConfig()
+
+    def __post_init__(self) -> None:
+        for key in ("ssl_port", "sst_port"):
+            if getattr(self.odas_listener, key) == -1:
+                raise ConfigError(f"[odas_listener] `{key}` = -1: the runtime needs both JSON streams (a tick "
+                                  "closes once SSL and SST have passed it)")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> RuntimeConfig:

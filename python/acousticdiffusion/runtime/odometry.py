@@ -1,7 +1,15 @@
 """Odometry in: JSON lines ``{"x": m, "y": m, "yaw": rad}`` (odom frame; extra keys ignored) over UDP
-(datagrams to ``host:port``, one or more lines each) or TCP (the runtime listens on ``host:port``; one
-sender at a time, lines separated by ``\\n``). Samples are stamped with the wall time of arrival; the
-service puts them on the ODAS time base. A bad line is logged (rate-limited) and skipped.
+(datagrams to ``host:port``, one or more lines each) or TCP (the runtime listens on ``host:port``;
+lines separated by ``\\n``). Samples are stamped with the wall time of arrival; the service puts
+them on the ODAS time base.
+
+Bad input never stops the feed: a line longer than ``max_line_bytes`` is dropped without being
+buffered, a line that is not a valid sample is skipped, and the first of each kind is logged with
+its reason and sender (then rate-limited). **Sender policy** (UDP by source address, TCP by
+connection): one sender at a time feeds odometry, the first that sends a valid sample; another
+sender's samples are taken only once that one has sent no valid sample for ``sender_timeout_s``
+(it stopped, or restarted under a new address). A client that connects and sends nothing, or
+sends junk, can therefore neither stop nor replace a live odometry source.
 """
 
 from __future__ import annotations
@@ -11,14 +19,20 @@ import json
 import logging
 import math
 import queue
+import selectors
 import socket
 import threading
 import time
+from collections.abc import Callable
 
-from acousticdiffusion.runtime.config import OdometryConfig
+from acousticdiffusion.runtime.config import OdometryConfig, bind_error
 from acousticdiffusion.runtime.queues import drain
+from acousticdiffusion.runtime.ratelog import RateLimitedLog
 
 log = logging.getLogger(__name__)
+
+MAX_TCP_SENDERS = 16
+"""TCP connections held open at once; beyond this the one idle longest is closed."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,21 +43,116 @@ class OdomSample:
     yaw: float
 
 
+class BadLine(ValueError):
+    """An odometry line that is not a valid sample; ``kind`` names what is wrong (for counting)."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
 def parse_line(line: bytes | str) -> tuple[float, float, float]:
-    """(x, y, yaw) of one JSON line; ValueError naming the field otherwise."""
+    """(x, y, yaw) of one JSON line; ``BadLine`` (a ValueError) naming the field otherwise. Any
+    input, however deep or large its numbers, gives a sample or ``BadLine``."""
     try:
         d = json.loads(line)
     except json.JSONDecodeError as exc:
-        raise ValueError(f"odometry line is not JSON ({exc.msg})") from None
+        raise BadLine("not-json", f"odometry line is not JSON ({exc.msg} at byte {exc.pos})") from None
+    except RecursionError:
+        raise BadLine("too-deep", "odometry line is not JSON we accept (nested too deeply)") from None
+    except ValueError as exc:  # not UTF-8, an integer of more digits than Python converts
+        raise BadLine("not-json", f"odometry line is not JSON ({exc})") from None
     if not isinstance(d, dict):
-        raise ValueError(f"odometry line must be a JSON object, got {type(d).__name__}")
+        raise BadLine("not-object", f"odometry line must be a JSON object, got {type(d).__name__}")
     out = []
     for key in ("x", "y", "yaw"):
         v = d.get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"odometry field `{key}` must be a finite number, got {v!r}")
+        try:
+            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(float(v))
+        except OverflowError:  # an integer too large for a float
+            ok = False
+        if not ok:
+            shown = repr(v) if len(repr(v)) <= 40 else repr(v)[:37] + "..."
+            raise BadLine("bad-field", f"odometry field `{key}` must be a finite number, got {shown}")
         out.append(float(v))
     return out[0], out[1], out[2]
+
+
+class LineSplitter:
+    """Splits a byte stream into lines of at most ``max_bytes`` (without the newline). A longer
+    line is dropped as it arrives (never buffered past the limit) and reported once through
+    ``on_overlong(length_so_far)``. Linear in the input."""
+
+    def __init__(self, max_bytes: int, on_overlong: Callable[[int], None]) -> None:
+        self.max_bytes = max_bytes
+        self._on_overlong = on_overlong
+        self._buf = bytearray()
+        self._skipping = False
+
+    def feed(self, data: bytes) -> list[bytes]:
+        pieces = data.split(b"\n")
+        tail = pieces.pop()
+        lines = []
+        for piece in pieces:
+            if self._skipping:
+                self._skipping = False  # the newline ends the dropped line
+                continue
+            if len(self._buf) + len(piece) > self.max_bytes:
+                self._on_overlong(len(self._buf) + len(piece))
+                self._buf.clear()
+                continue
+            lines.append(bytes(self._buf) + piece)
+            self._buf.clear()
+        if not self._skipping:
+            if len(self._buf) + len(tail) > self.max_bytes:
+                self._on_overlong(len(self._buf) + len(tail))
+                self._buf.clear()
+                self._skipping = True
+            else:
+                self._buf += tail
+        return lines
+
+
+class SenderPolicy:
+    """Which sender feeds odometry: the first with a valid sample keeps it until it has sent none
+    for ``timeout_s``; then the next sender with a valid sample takes over."""
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = timeout_s
+        self.owner: object | None = None
+        self._last = -math.inf
+
+    def accept(self, sender: object, now: float) -> bool:
+        """Whether a valid sample from ``sender`` at ``now`` is taken."""
+        if sender == self.owner:
+            self._last = now
+            return True
+        if self.owner is None or now - self._last >= self.timeout_s:
+            if self.owner is not None:
+                log.warning("odometry: sender %s takes over from %s (silent for %.2f s)", _name(sender),
+                            _name(self.owner), now - self._last)
+            self.owner, self._last = sender, now
+            return True
+        return False
+
+    def release(self, sender: object) -> None:
+        """``sender`` is gone (its connection closed): the next sender with a sample takes over at once."""
+        if sender == self.owner:
+            self.owner = None
+
+
+def _name(sender: object) -> str:
+    if isinstance(sender, tuple) and len(sender) >= 2:
+        return f"{sender[0]}:{sender[1]}"
+    return str(sender)
+
+
+class _TcpSender:
+    def __init__(self, sock: socket.socket, peer: tuple[str, int], lines: LineSplitter, now: float) -> None:
+        self.sock = sock
+        self.peer = peer
+        self.lines = lines
+        self.active = now  # last valid sample (or the connection time)
 
 
 class OdometryFeed:
@@ -55,76 +164,165 @@ class OdometryFeed:
         self.cfg = cfg
         self._q: queue.Queue[OdomSample] = queue.Queue()
         self._stop = threading.Event()
-        self.errors = 0
-        self._last_warn = 0.0
+        self.bad = RateLimitedLog(log)
+        self.policy = SenderPolicy(cfg.sender_timeout_s)
         kind = socket.SOCK_DGRAM if cfg.transport == "udp" else socket.SOCK_STREAM
         self._sock = socket.socket(socket.AF_INET, kind)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._sock.bind((cfg.host, cfg.port))
+        try:
+            self._sock.bind((cfg.host, cfg.port))
+        except OSError as exc:
+            self._sock.close()
+            raise bind_error("odometry", cfg.host, cfg.port, exc) from None
         self._sock.settimeout(0.1)
         if cfg.transport == "tcp":
-            self._sock.listen(1)
+            self._sock.listen(MAX_TCP_SENDERS)
         self.port = self._sock.getsockname()[1]
         self._thread = threading.Thread(target=self._udp if cfg.transport == "udp" else self._tcp, name="odometry", daemon=True)
         self._thread.start()
         log.info("odometry: JSON lines over %s on %s:%d", cfg.transport.upper(), cfg.host, self.port)
 
-    def _lines(self, data: bytes) -> None:
-        for line in data.splitlines():
-            if not line.strip():
-                continue
-            try:
-                x, y, yaw = parse_line(line)
-            except ValueError as exc:
-                self.errors += 1
-                now = time.monotonic()
-                if now - self._last_warn > 5.0:
-                    log.warning("odometry: %s (%d bad lines so far): %r", exc, self.errors, line[:80])
-                    self._last_warn = now
-                continue
-            self._q.put(OdomSample(time.monotonic(), x, y, yaw))
+    @property
+    def errors(self) -> int:
+        """Bad inputs so far (every kind)."""
+        return sum(self.bad.counts.values())
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def _line(self, line: bytes, sender: object) -> bool:
+        """One line from ``sender``; True when it was a sample that was taken."""
+        if not line.strip():
+            return False
+        try:
+            x, y, yaw = parse_line(line)
+        except BadLine as exc:
+            shown = line[:60] + (b"..." if len(line) > 60 else b"")
+            self.bad.report(exc.kind, "odometry: bad line from %s (%d bytes) skipped: %s: %r", _name(sender), len(line),
+                            exc, shown)
+            return False
+        now = time.monotonic()
+        if not self.policy.accept(sender, now):
+            self.bad.report("other-sender", "odometry: sample from %s ignored: %s is the sender (another one takes over "
+                            "after %.2f s without a sample from it)", _name(sender), _name(self.policy.owner),
+                            self.cfg.sender_timeout_s)
+            return False
+        self._q.put(OdomSample(now, x, y, yaw))
+        return True
+
+    def _overlong(self, sender: object) -> Callable[[int], None]:
+        def report(n: int) -> None:
+            self.bad.report("too-long", "odometry: line from %s longer than max_line_bytes = %d (%d bytes so far) "
+                            "dropped", _name(sender), self.cfg.max_line_bytes, n)
+        return report
+
+    def _guarded(self, what: str, fn: Callable[[], None]) -> None:
+        """Run the handling of one input; whatever it raises is logged and the feed goes on."""
+        try:
+            fn()
+        except Exception:
+            self.bad.report("internal", "odometry: unexpected error handling %s (the feed goes on)", what,
+                            level=logging.ERROR)
+            log.debug("odometry: traceback", exc_info=True)
 
     def _udp(self) -> None:
         while not self._stop.is_set():
             try:
-                data = self._sock.recv(65536)
+                data, sender = self._sock.recvfrom(65536)
             except socket.timeout:
                 continue
             except OSError:
-                return
-            self._lines(data)
+                if self._stop.is_set():
+                    return
+                time.sleep(0.01)  # e.g. an ICMP error queued on the socket: keep receiving
+                continue
+
+            def datagram(data: bytes = data, sender: object = sender) -> None:
+                splitter = LineSplitter(self.cfg.max_line_bytes, self._overlong(sender))
+                for line in splitter.feed(data + b"\n"):
+                    self._line(line, sender)
+
+            self._guarded(f"a datagram from {_name(sender)}", datagram)
 
     def _tcp(self) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, peer = self._sock.accept()
-            except socket.timeout:
-                continue
-            except OSError:
-                return
-            log.info("odometry: sender %s:%d connected", *peer[:2])
-            conn.settimeout(0.1)
-            buf = b""
-            with conn:
-                while not self._stop.is_set():
-                    try:
-                        data = conn.recv(65536)
-                    except socket.timeout:
-                        continue
-                    except OSError:
-                        break
-                    if not data:
-                        break
-                    buf += data
-                    head, sep, buf = buf.rpartition(b"\n")
-                    if sep:
-                        self._lines(head)
-            log.info("odometry: sender disconnected")
+        sel = selectors.DefaultSelector()
+        sel.register(self._sock, selectors.EVENT_READ)
+        senders: dict[socket.socket, _TcpSender] = {}
+        try:
+            while not self._stop.is_set():
+                try:
+                    ready = sel.select(0.1)
+                except OSError:
+                    if self._stop.is_set():
+                        return
+                    time.sleep(0.01)
+                    continue
+                for key, _ in ready:
+                    if key.fileobj is self._sock:
+                        self._guarded("a new connection", lambda: self._tcp_accept(sel, senders))
+                    else:
+                        s = senders.get(key.fileobj)  # type: ignore[call-overload]
+                        if s is not None:
+                            self._guarded(f"data from {_name(s.peer)}", lambda s=s: self._tcp_read(sel, senders, s))
+        finally:
+            for s in senders.values():
+                s.sock.close()
+            sel.close()
+
+    def _tcp_accept(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender]) -> None:
+        try:
+            conn, peer = self._sock.accept()
+        except (socket.timeout, BlockingIOError):
+            return
+        except OSError as exc:  # e.g. out of file descriptors: keep the listening socket
+            self.bad.report("accept", "odometry: cannot accept a connection: %s", exc)
+            time.sleep(0.05)
+            return
+        conn.setblocking(False)
+        now = time.monotonic()
+        if len(senders) >= MAX_TCP_SENDERS:
+            idle = min((s for s in senders.values() if s.peer != self.policy.owner), key=lambda s: s.active,
+                       default=None)
+            if idle is not None:
+                log.warning("odometry: %d senders connected; closing %s, idle longest", len(senders), _name(idle.peer))
+                self._tcp_close(sel, senders, idle)
+        senders[conn] = _TcpSender(conn, peer, LineSplitter(self.cfg.max_line_bytes, self._overlong(peer)), now)
+        sel.register(conn, selectors.EVENT_READ)
+        owner = self.policy.owner
+        if owner is None or owner == peer:
+            log.info("odometry: sender %s connected", _name(peer))
+        else:
+            log.info("odometry: sender %s connected; %s feeds odometry (this one takes over after %.2f s without a "
+                     "sample from it)", _name(peer), _name(owner), self.cfg.sender_timeout_s)
+
+    def _tcp_read(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender], s: _TcpSender) -> None:
+        try:
+            data = s.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError as exc:
+            log.info("odometry: sender %s: %s", _name(s.peer), exc)
+            data = b""
+        if not data:
+            log.info("odometry: sender %s disconnected", _name(s.peer))
+            self._tcp_close(sel, senders, s)
+            return
+        for line in s.lines.feed(data):
+            if self._line(line, s.peer):
+                s.active = time.monotonic()
+
+    def _tcp_close(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender], s: _TcpSender) -> None:
+        sel.unregister(s.sock)
+        senders.pop(s.sock, None)
+        s.sock.close()
+        self.policy.release(s.peer)
 
     def drain(self) -> list[OdomSample]:
         return drain(self._q)
 
     def close(self) -> None:
         self._stop.set()
-        self._sock.close()
         self._thread.join(timeout=2.0)
+        self._sock.close()
+

@@ -1,5 +1,6 @@
 """Paths out: one JSON line per plan or hold (``Plan.to_json``), over UDP (a datagram to
-``host:port``) or TCP (the runtime listens on ``host:port``; every connected client gets every line;
+``host:port``, from a socket bound to the interface that reaches it: 127.0.0.1 for a local
+receiver) or TCP (the runtime listens on ``host:port``; every connected client gets every line;
 a client that cannot keep up or goes away is dropped, never waited for).
 """
 
@@ -9,9 +10,10 @@ import json
 import logging
 import socket
 import threading
+import time
 from typing import Any
 
-from acousticdiffusion.runtime.config import PublishConfig
+from acousticdiffusion.runtime.config import PublishConfig, bind_error
 
 log = logging.getLogger(__name__)
 
@@ -27,12 +29,22 @@ class PathPublisher:
         self._stop = threading.Event()
         if cfg.transport == "udp":
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                # Connecting binds the socket to the interface that reaches host (never 0.0.0.0).
+                self._sock.connect((cfg.host, cfg.port))
+            except OSError as exc:
+                self._sock.close()
+                raise bind_error("publish", cfg.host, cfg.port, exc) from None
             self.port = cfg.port
             self._thread = None
         else:
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self._sock.bind((cfg.host, cfg.port))
+            try:
+                self._sock.bind((cfg.host, cfg.port))
+            except OSError as exc:
+                self._sock.close()
+                raise bind_error("publish", cfg.host, cfg.port, exc) from None
             self._sock.listen(8)
             self._sock.settimeout(0.1)
             self.port = self._sock.getsockname()[1]
@@ -40,14 +52,24 @@ class PathPublisher:
             self._thread.start()
         log.info("paths: JSON lines over %s to %s:%d", cfg.transport.upper(), cfg.host, self.port)
 
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """The address the socket is bound to (UDP: the source of every datagram)."""
+        host, port = self._sock.getsockname()[:2]
+        return host, port
+
     def _accept(self) -> None:
         while not self._stop.is_set():
             try:
                 conn, peer = self._sock.accept()
             except socket.timeout:
                 continue
-            except OSError:
-                return
+            except OSError as exc:
+                if self._stop.is_set():
+                    return
+                log.warning("paths: cannot accept a client (%s); still listening", exc)  # e.g. out of descriptors
+                time.sleep(0.05)
+                continue
             conn.setblocking(False)
             with self._lock:
                 self._clients.append(conn)
@@ -57,7 +79,7 @@ class PathPublisher:
         data = (json.dumps(msg) + "\n").encode()
         if self.cfg.transport == "udp":
             try:
-                self._sock.sendto(data, (self.cfg.host, self.cfg.port))
+                self._sock.send(data)
             except OSError as exc:  # nobody listening is normal for UDP; say so once in a while
                 log.debug("paths: UDP send failed: %s", exc)
         else:

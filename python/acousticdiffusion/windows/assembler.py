@@ -7,7 +7,9 @@ latest recognition of each track available at that time.
 
 ``OnlineAssembler`` takes messages one at a time (as they arrive over TCP) and closes tick k once
 every configured stream has passed it and odometry has reached its time (so a tick never takes a
-stale pose because ODAS ran ahead of odometry); ``assemble_batch`` does the same from whole parsed arrays
+stale pose because ODAS ran ahead of odometry). Ticks before the first odometry sample have no
+pose to be placed at and are skipped (counted): ODAS starting before odometry is a normal start-up
+order. ``assemble_batch`` does the same from whole parsed arrays
 with numpy grouping. Both build ticks with ``make_tick`` and produce equal ticks (tested).
 """
 
@@ -15,12 +17,15 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import logging
 from collections.abc import Iterable, Sequence
 
 import numpy as np
 
 from acousticdiffusion.windows.layout import TICK_S
 from acousticdiffusion.windows.observations import OdomObs, RecognitionObs, SslObs, SstObs
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,6 +165,7 @@ class OnlineAssembler:
         self._ssl: dict[int, SslObs] = {}
         self._tracks: dict[int, dict[int, TrackObs]] = {}
         self._next = None  # lowest tick not yet closed
+        self.skipped_before_odom = 0  # ticks closed before the first odometry sample (no pose)
 
     def push_odom(self, o: OdomObs) -> list[TickObs]:
         self.odom.push(o)
@@ -213,7 +219,14 @@ class OnlineAssembler:
         for k in pending:
             if k > upto:
                 break
-            out.append(make_tick(k, self.clock, self._ssl.pop(k, None), self._tracks.pop(k, {}), self.odom, self.recs))
+            tick = make_tick(k, self.clock, self._ssl.pop(k, None), self._tracks.pop(k, {}), self.odom, self.recs)
+            if tick.pose is None:
+                if not self.skipped_before_odom:
+                    log.info("ODAS ticks before the first odometry sample are skipped (no pose to place them at); "
+                             "the first is tick %d at t = %.2f s", tick.k, tick.t)
+                self.skipped_before_odom += 1
+                continue
+            out.append(tick)
         self._next = max(self._next, upto + 1)
         horizon = self.clock.time_of_tick(self._next)
         self.odom.prune(horizon)
