@@ -10,17 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-PORTS = """
-[odometry]
-port = 0
-[publish]
-port = 9
-[odas_listener]
-ssl_port = 0
-sst_port = 0
-separated_port = 0
-postfiltered_port = -1
-"""
+from runtime_helpers import PORTS
 
 
 def _run(args: list[str], **kw) -> subprocess.Popen:  # type: ignore[no-untyped-def]

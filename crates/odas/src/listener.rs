@@ -143,11 +143,8 @@ impl ListenerConfig {
             for &b in &Stream::ALL[i + 1..] {
                 if let (Some(pa), Some(pb)) = (self.port(a), self.port(b)) {
                     if pa != 0 && pa == pb {
-                        return OdasError::config(
-                            b.port_field(),
-                            pb,
-                            "is the port of another stream",
-                        );
+                        let value = format!("{pb} (= {})", a.port_field());
+                        return OdasError::config(b.port_field(), value, "two streams on one port");
                     }
                 }
             }
@@ -354,10 +351,13 @@ struct Shared {
     threads: Mutex<Vec<JoinHandle<()>>>,
 }
 
+/// The event queue: every event with the time it was queued (read from its socket).
+type Tx = SyncSender<(Instant, LinkEvent)>;
+
 /// The running listener; dropping it stops the threads.
 pub struct Listener {
     shared: Arc<Shared>,
-    rx: Mutex<Option<Receiver<LinkEvent>>>,
+    rx: Mutex<Option<Receiver<(Instant, LinkEvent)>>>,
     ports: [Option<u16>; 4],
 }
 
@@ -441,6 +441,12 @@ impl Listener {
 
     /// The next event, waiting at most `timeout`; `None` on timeout or after shutdown.
     pub fn recv_timeout(&self, timeout: Duration) -> Option<LinkEvent> {
+        self.recv_timeout_stamped(timeout).map(|(_, ev)| ev)
+    }
+
+    /// The next event with the time it was queued (its bytes had just been read), waiting at most
+    /// `timeout`. A consumer that falls behind can still place events in time by their arrival.
+    pub fn recv_timeout_stamped(&self, timeout: Duration) -> Option<(Instant, LinkEvent)> {
         let guard = self.rx.lock().unwrap();
         match guard.as_ref()?.recv_timeout(timeout) {
             Ok(ev) => Some(ev),
@@ -450,6 +456,11 @@ impl Listener {
 
     /// The next event if one is queued.
     pub fn try_recv(&self) -> Option<LinkEvent> {
+        self.try_recv_stamped().map(|(_, ev)| ev)
+    }
+
+    /// The next event with the time it was queued, if one is queued.
+    pub fn try_recv_stamped(&self) -> Option<(Instant, LinkEvent)> {
         self.rx.lock().unwrap().as_ref()?.try_recv().ok()
     }
 
@@ -498,17 +509,17 @@ fn resolve(host: &str, port: u16) -> Result<SocketAddr> {
     }
 }
 
-fn send(tx: &SyncSender<LinkEvent>, shared: &Shared, ev: LinkEvent) -> bool {
-    let mut ev = ev;
+fn send(tx: &Tx, shared: &Shared, ev: LinkEvent) -> bool {
+    let mut item = (Instant::now(), ev);
     loop {
-        match tx.try_send(ev) {
+        match tx.try_send(item) {
             Ok(()) => return true,
             Err(TrySendError::Disconnected(_)) => return false,
             Err(TrySendError::Full(back)) => {
                 if shared.shutdown.load(Ordering::SeqCst) {
                     return false;
                 }
-                ev = back;
+                item = back;
                 std::thread::sleep(Duration::from_millis(2));
             }
         }
@@ -522,7 +533,7 @@ fn is_timeout(e: &std::io::Error) -> bool {
     )
 }
 
-fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: SyncSender<LinkEvent>) {
+fn accept_loop(shared: Arc<Shared>, stream: Stream, l: TcpListener, tx: Tx) {
     let idx = stream.index();
     while !shared.shutdown.load(Ordering::SeqCst) {
         match l.accept() {
@@ -591,7 +602,7 @@ fn wait_turn(
     stream: Stream,
     conn: u64,
     sock: &TcpStream,
-    tx: &SyncSender<LinkEvent>,
+    tx: &Tx,
 ) -> Option<std::result::Result<(), String>> {
     let readers = &shared.readers[stream.index()];
     let _ = sock.set_read_timeout(Some(POLL));
@@ -645,13 +656,7 @@ fn wait_turn(
     }
 }
 
-fn read_loop(
-    shared: Arc<Shared>,
-    stream: Stream,
-    conn: u64,
-    mut sock: TcpStream,
-    tx: SyncSender<LinkEvent>,
-) {
+fn read_loop(shared: Arc<Shared>, stream: Stream, conn: u64, mut sock: TcpStream, tx: Tx) {
     let idx = stream.index();
     let cfg = &shared.cfg;
     let mut buf = vec![0u8; 64 * 1024];
@@ -773,7 +778,7 @@ fn read_loop(
 /// chunk completed, or None once the consumer is gone.
 fn decode(
     shared: &Shared,
-    tx: &SyncSender<LinkEvent>,
+    tx: &Tx,
     stream: Stream,
     conn: u64,
     dec: &mut Decoder,
@@ -988,7 +993,7 @@ mod tests {
                     sst_port: Some(9001),
                     ..ok.clone()
                 },
-                "sst_port = 9001",
+                "sst_port = 9001 (= ssl_port)",
             ),
             (
                 ListenerConfig {

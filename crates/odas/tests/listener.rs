@@ -499,3 +499,25 @@ fn a_taken_port_is_an_error_naming_it() {
     let port = a.port(Stream::Ssl).unwrap();
     assert!(msg.contains(&format!("ssl_port = {port}")), "{msg}");
 }
+
+#[test]
+fn events_carry_the_time_they_were_queued() {
+    let l = Listener::start(ephemeral()).unwrap();
+    let ssl = read("caller_only", "ssl.json");
+    let msgs = messages(&ssl);
+    let t0 = Instant::now();
+    let mut s = TcpStream::connect(("127.0.0.1", l.port(Stream::Ssl).unwrap())).unwrap();
+    for m in &msgs[..20] {
+        s.write_all(m).unwrap();
+    }
+    let mut stamps = Vec::new();
+    while stamps.len() < 21 {
+        assert!(t0.elapsed() < Duration::from_secs(20));
+        if let Some((at, _)) = l.recv_timeout_stamped(Duration::from_millis(50)) {
+            stamps.push(at);
+        }
+    }
+    let now = Instant::now();
+    assert!(stamps.windows(2).all(|w| w[0] <= w[1]), "queued in order");
+    assert!(stamps.iter().all(|&at| t0 <= at && at <= now));
+}

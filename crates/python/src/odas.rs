@@ -629,6 +629,10 @@ impl PyStreamParser {
     }
 }
 
+fn monotonic(py: Python<'_>) -> PyResult<f64> {
+    py.import("time")?.getattr("monotonic")?.call0()?.extract()
+}
+
 fn stream_by_name(name: &str) -> PyResult<Stream> {
     Stream::ALL
         .into_iter()
@@ -733,9 +737,29 @@ impl PyListenerSettings {
 pub struct PyListener {
     inner: Option<Listener>,
     cfg: OdasConfig,
+    /// An instant and Python's `time.monotonic()` read together: event arrival times become
+    /// `time.monotonic()` seconds (both are CLOCK_MONOTONIC on Linux).
+    epoch: (Instant, f64),
 }
 
 impl PyListener {
+    /// An event dict with "received": when it was queued, in `time.monotonic()` seconds.
+    fn event<'py>(
+        &self,
+        py: Python<'py>,
+        (at, ev): (Instant, LinkEvent),
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (base, base_s) = self.epoch;
+        let received = if at >= base {
+            base_s + (at - base).as_secs_f64()
+        } else {
+            base_s - (base - at).as_secs_f64()
+        };
+        let d = link_event(py, &self.cfg, ev)?;
+        d.set_item("received", received)?;
+        Ok(d)
+    }
+
     fn get(&self) -> PyResult<&Listener> {
         self.inner
             .as_ref()
@@ -753,6 +777,7 @@ impl PyListener {
         Ok(PyListener {
             inner: Some(inner),
             cfg,
+            epoch: (Instant::now(), monotonic(py)?),
         })
     }
 
@@ -786,8 +811,8 @@ impl PyListener {
                     .min(Duration::from_millis(50)),
                 None => Duration::from_millis(50),
             };
-            if let Some(ev) = py.detach(|| l.recv_timeout(slice)) {
-                return link_event(py, &self.cfg, ev).map(Some);
+            if let Some(ev) = py.detach(|| l.recv_timeout_stamped(slice)) {
+                return self.event(py, ev).map(Some);
             }
             py.check_signals()?;
             if deadline.is_some_and(|d| Instant::now() >= d) {
@@ -802,8 +827,8 @@ impl PyListener {
         let l = self.get()?;
         let mut out = Vec::new();
         while out.len() < max_events {
-            match l.try_recv() {
-                Some(ev) => out.push(link_event(py, &self.cfg, ev)?),
+            match l.try_recv_stamped() {
+                Some(ev) => out.push(self.event(py, ev)?),
                 None => break,
             }
         }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Iterator
 from types import TracebackType
 from typing import Any, Union
@@ -33,6 +34,7 @@ class SslEvent:
     elevation: F64
     near_vertical: npt.NDArray[np.bool_]
     inactive: npt.NDArray[np.bool_]
+    received: float = math.nan  # time.monotonic() when the listener queued it (its bytes had just arrived)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +49,7 @@ class SstEvent:
     elevation: F64
     near_vertical: npt.NDArray[np.bool_]
     inactive: npt.NDArray[np.bool_]
+    received: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +62,7 @@ class AudioEvent:
     t: float
     samples: npt.NDArray[np.float32]  # (C, hop)
     track_ids: npt.NDArray[np.int64] | None  # (C,) from the SST message of the same hop
+    received: float = math.nan
 
     def track(self, track_id: int) -> npt.NDArray[np.float32] | None:
         """This hop's samples of one track, wherever its slot is."""
@@ -81,6 +85,7 @@ class ConnectionEvent:
     detail: str  # the peer address, or why the connection ended
     reading: int | None = None
     was_read: bool = True
+    received: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,6 +96,7 @@ class HandoverEvent:
     connection: int
     previous: int | None
     reason: str
+    received: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +110,7 @@ class ErrorEvent:
     offset: int | None
     message: str
     kind: str = ""
+    received: float = math.nan
 
 
 LinkEvent = Union[SslEvent, SstEvent, AudioEvent, ConnectionEvent, HandoverEvent, ErrorEvent]
@@ -125,6 +132,7 @@ class StreamStatus:
 def to_event(d: dict[str, Any]) -> LinkEvent:
     """A typed event from the core's event dict."""
     kind = d.pop("type")
+    received = d.get("received", math.nan)
     if kind == "ssl":
         return SslEvent(**d)
     if kind == "sst":
@@ -132,13 +140,15 @@ def to_event(d: dict[str, Any]) -> LinkEvent:
     if kind == "audio":
         return AudioEvent(**d)
     if kind == "connected":
-        return ConnectionEvent(d["stream"], d["connection"], True, d["peer"], reading=d["reading"])
+        return ConnectionEvent(d["stream"], d["connection"], True, d["peer"], reading=d["reading"], received=received)
     if kind == "disconnected":
-        return ConnectionEvent(d["stream"], d["connection"], False, d["reason"], was_read=d["was_read"])
+        return ConnectionEvent(d["stream"], d["connection"], False, d["reason"], was_read=d["was_read"],
+                               received=received)
     if kind == "handover":
-        return HandoverEvent(d["stream"], d["connection"], d["from"], d["reason"])
+        return HandoverEvent(d["stream"], d["connection"], d["from"], d["reason"], received=received)
     if kind == "error":
-        return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"], d.get("kind", ""))
+        return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"], d.get("kind", ""),
+                          received=received)
     raise ValueError(f"unknown event type {kind!r}")
 
 

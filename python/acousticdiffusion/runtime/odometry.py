@@ -164,7 +164,7 @@ class OdometryFeed:
         self.cfg = cfg
         self._q: queue.Queue[OdomSample] = queue.Queue()
         self._stop = threading.Event()
-        self.bad = RateLimitedLog(log)
+        self.bad = RateLimitedLog(log, every_s=10.0, burst=3)
         self.policy = SenderPolicy(cfg.sender_timeout_s)
         kind = socket.SOCK_DGRAM if cfg.transport == "udp" else socket.SOCK_STREAM
         self._sock = socket.socket(socket.AF_INET, kind)

@@ -53,7 +53,7 @@ class RateLimitedLog:
             message += f" ({k.suppressed} more of this kind since the last report)"
             k.suppressed = 0
         elif k.total == 1:
-            message += " (first of this kind; more are reported at most every %.0f s)" % self.every_s
+            message += " (first of this kind; at most %d a %.0f s are reported)" % (self.burst, self.every_s)
         self.logger.log(self.level if level is None else level, message, *args, exc_info=exc_info)
         return True
 

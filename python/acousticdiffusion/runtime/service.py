@@ -81,6 +81,12 @@ def _versions() -> dict[str, str]:
             "onnxruntime": onnxruntime.__version__}
 
 
+def _arrival(item: Any, default: float) -> float:
+    """When an ODAS event (``received``) or odometry sample (``wall``) arrived, time.monotonic()."""
+    t = item.wall if isinstance(item, OdomSample) else getattr(item, "received", math.nan)
+    return t if math.isfinite(t) else default
+
+
 class RuntimeService:
     def __init__(self, cfg: RuntimeConfig, run_dir: str | Path | None = None, record_audio: bool = True) -> None:
         self.cfg = cfg
@@ -88,7 +94,7 @@ class RuntimeService:
         self.latency = LatencyStats()
         self.plans: list[Plan] = []
         self.errors = 0
-        self.bad = RateLimitedLog(log)  # bad input and handling errors, by kind
+        self.bad = RateLimitedLog(log, every_s=10.0, burst=3)  # bad input and handling errors, by kind
         self._conn_log = RateLimitedLog(log, every_s=10.0, burst=8, level=logging.INFO)
         self.health = Health(False, "starting")
         self._hold_kind = "starting"
@@ -268,14 +274,27 @@ class RuntimeService:
             self._conn_log.report(f"{ev.stream} ended unread", "ODAS %s connection %d ended without being read: %s",
                                   ev.stream, ev.connection, ev.detail)
 
-    def _odometry(self) -> None:
-        assert self.odometry is not None
-        for s in self.odometry.drain():
-            self._last_odom = s.wall
-            if not self.timebase.anchored:
-                self._pending_odom = s  # the latest, placed on the ODAS time base once ODAS speaks
-                continue
-            self._push(OdomObs(self.timebase.now(s.wall), s.x, s.y, s.yaw))
+    def _turn_inputs(self) -> list[Any]:
+        """This turn's ODAS events and odometry samples, in the order they arrived (each carries its
+        arrival time), so that a turn delayed by a long plan still stamps odometry against the ODAS
+        messages that had arrived before it, not against the newest one."""
+        assert self.link is not None and self.odometry is not None
+        ev = self.link.next_event(0.01)
+        items: list[Any] = [] if ev is None else [ev, *self.link.poll()]
+        samples = self.odometry.drain()
+        if samples:
+            now = time.monotonic()
+            items = sorted([*items, *samples], key=lambda x: _arrival(x, now))
+        return items
+
+    def _odom_sample(self, s: OdomSample) -> None:
+        self._last_odom = s.wall
+        if not self.timebase.anchored:
+            self._pending_odom = s  # the latest, placed on the ODAS time base once ODAS speaks
+            return
+        self._push(OdomObs(self.timebase.now(s.wall), s.x, s.y, s.yaw))
+
+    def _pending_odometry(self) -> None:
         if self._pending_odom is not None and self.timebase.anchored:
             s, self._pending_odom = self._pending_odom, None
             self._push(OdomObs(self.timebase.now(s.wall), s.x, s.y, s.yaw))
@@ -344,11 +363,14 @@ class RuntimeService:
         last_status = start
         try:
             while not self._stop.is_set():
-                ev = self.link.next_event(0.01)
-                events = [] if ev is None else [ev, *self.link.poll()]
-                for e in events:
-                    self._guard(type(e).__name__, self._on_event, e, time.monotonic())
-                self._guard("odometry", self._odometry)
+                items: list[Any] = []
+                self._guard("inputs", lambda: items.extend(self._turn_inputs()))
+                for item in items:
+                    if isinstance(item, OdomSample):
+                        self._guard("odometry", self._odom_sample, item)
+                    else:
+                        self._guard(type(item).__name__, self._on_event, item, _arrival(item, time.monotonic()))
+                self._guard("odometry", self._pending_odometry)
                 self._guard("recognitions", self._recognitions)
                 now = time.monotonic()
                 self._guard("audio", self._audio_arrival, now)
