@@ -294,7 +294,8 @@ class Session:
         self.loop.start()
         self.robot: RobotSide | None = None
         self.results: dict[str, ProbeResult] = {}
-        self.extra: dict[str, Any] = {}  # what probes measure beyond the common outcome
+        self.extra: dict[str, Any] = {}  # what probes keep for the tests
+        self.probe_extra: dict[str, Any] = {}  # what the running probe measures beyond the common outcome
 
     def start_robot(self, streams: tuple[str, ...] = RobotSide.STREAMS, odometry: bool = True) -> RobotSide:
         self.robot = RobotSide(self.ports, self.odom_transport, streams, odometry)
@@ -316,6 +317,7 @@ class Session:
         first path after it and ``tail_s`` more of ODAS time, and record the outcome."""
         assert self.robot is not None
         rss0, w0, t0, n0 = rss_mb(), time.monotonic(), self.robot.t, len(self.rx.msgs)
+        self.probe_extra = {}
         t_good = fault(self)
         if t_good is None:
             t_good = self.robot.t
@@ -326,7 +328,8 @@ class Session:
         ts = [t0] + [m["t"] for m in msgs if m["type"] == "path" and m["t"] is not None]
         gap = max((b - a for a, b in zip(ts, ts[1:])), default=float("inf"))
         res = ProbeResult(name, t_good, None if first is None else first["t"] - t_good, gap, rss_mb() - rss0,
-                          self.log.between(w0, time.monotonic()), [m["reason"] for m in msgs if m["type"] == "hold"])
+                          self.log.between(w0, time.monotonic()), [m["reason"] for m in msgs if m["type"] == "hold"],
+                          dict(self.probe_extra))
         self.results[name] = res
         return res
 

@@ -72,7 +72,7 @@ def _second_client(stream: str, payload: bytes | None, seconds: float):  # type:
             time.sleep(0.008)
         t = s.robot.t
         decoded, sent = s.svc.link.status()[idx].messages - decoded0, s.robot.hop - sent0
-        s.extra[f"{stream} {'silent' if payload is None else 'sender'}"] = {"decoded": decoded, "sent": sent}
+        s.probe_extra.update(hops_decoded=decoded, hops_sent=sent)
         c.close()
         return t
     return fault
@@ -143,16 +143,16 @@ def test_odometry_datagrams_cannot_end_the_odometry_thread(session) -> None:  # 
 def test_a_second_audio_client_cannot_starve_recognition(session) -> None:  # type: ignore[no-untyped-def]
     # The first waiting client of a stream is logged with its address; another one within 5 s is
     # counted (status line) and named once its bytes have waited for the takeover time.
-    for prefix, key, pattern in [
-            ("separated audio: a second client that sends nothing", "separated silent",
+    for prefix, pattern in [
+            ("separated audio: a second client that sends nothing",
              r"ODAS separated connection \d+ from 127\.0\.0\.1:\d+ waits unread: connection 1 has the stream"),
-            ("separated audio: a second client that streams", "separated sender",
+            ("separated audio: a second client that streams",
              r"ODAS separated connection \d+: connection \d+ sends while connection 1 has the stream: not read")]:
         res = result(session["session"].results, prefix)
         assert res.max_gap_s <= RECOVERY_S
         logged(res, pattern)
-        got = session["session"].extra[key]
-        assert got["decoded"] >= 0.9 * got["sent"], got  # ODAS's audio is still decoded, none thrown away
+        got = res.extra
+        assert got["hops_decoded"] >= 0.9 * got["hops_sent"], got  # ODAS's audio is still decoded, none thrown away
 
 
 def test_a_second_json_client_is_not_read_while_odas_delivers(session) -> None:  # type: ignore[no-untyped-def]

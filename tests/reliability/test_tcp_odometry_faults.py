@@ -8,7 +8,6 @@ used to end the odometry thread. Same outcome checks as session 1 (see test_odas
 
 from __future__ import annotations
 
-import re
 import socket
 import time
 
@@ -44,7 +43,7 @@ def _sixty_mib_without_newline(s: Session) -> float:
     t0 = time.monotonic()
     for _ in range(60 * 16):  # 60 MiB in 64 KiB writes
         c.sendall(CHUNK)
-    s.extra["flood_s"] = time.monotonic() - t0
+    s.probe_extra.update(bytes=60 << 20, send_s=round(time.monotonic() - t0, 2))
     c.close()
     return s.robot.t
 
