@@ -50,6 +50,20 @@ def _odometry_datagram(data: bytes):  # type: ignore[no-untyped-def]
     return fault
 
 
+def _second_udp_sender(s: Session) -> float:
+    """Valid samples (x = 100 m) from a second UDP socket for 1 s while the live sender goes on."""
+    assert s.robot is not None
+    c = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    c.bind(("127.0.0.1", 0))
+    s.probe_extra["port"] = c.getsockname()[1]
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        c.sendto(b'{"x": 100.0, "y": 0.0, "yaw": 0.0}\n', ("127.0.0.1", int(s.ports["odometry"] or 0)))
+        time.sleep(0.02)
+    c.close()
+    return s.robot.t
+
+
 def _inject(stream: str, data: bytes):  # type: ignore[no-untyped-def]
     def fault(s: Session) -> float:
         assert s.robot is not None
@@ -91,6 +105,7 @@ def _script(s: Session, out: dict[str, object]) -> None:
     s.probe("odometry datagram: a 400-digit number", _odometry_datagram(b'{"x": 1' + b"0" * 399 + b', "y": 0, "yaw": 0}'))
     s.probe("odometry datagram: not JSON, NaN, a missing field, invalid UTF-8",
             _odometry_datagram(b'not json\n{"x": NaN, "y": 0, "yaw": 0}\n{"x": 0, "y": 0}\n\xff\xfe\n[1, 2]'))
+    s.probe("odometry: a second UDP sender with valid samples (1 s)", _second_udp_sender)
     s.probe("separated audio: a second client that sends nothing (2 s)", _second_client("separated", None, 2.0))
     s.probe("separated audio: a second client that streams random bytes (2 s)",
             _second_client("separated", rng.integers(0, 256, 1024, dtype=np.uint8).tobytes(), 2.0))
@@ -138,6 +153,13 @@ def test_odometry_datagrams_cannot_end_the_odometry_thread(session) -> None:  # 
         assert res.max_gap_s <= RECOVERY_S, f"{res.name}: planning stopped for {res.max_gap_s:.2f} s"
         logged(res, pattern)
     assert session["alive"]["odometry"]
+
+
+def test_a_second_odometry_sender_cannot_move_the_robot(session) -> None:  # type: ignore[no-untyped-def]
+    res = result(session["session"].results, "odometry: a second UDP sender")
+    assert res.max_gap_s <= RECOVERY_S
+    logged(res, rf"odometry: sample from 127\.0\.0\.1:{res.extra['port']} ignored: 127\.0\.0\.1:\d+ is the sender")
+    assert all(p["pose"][0] == 0.0 for p in session["session"].rx.paths())  # x = 100 never reached the core
 
 
 def test_a_second_audio_client_cannot_starve_recognition(session) -> None:  # type: ignore[no-untyped-def]
@@ -218,5 +240,5 @@ def test_rss_stays_bounded_over_every_fault_probe(session) -> None:  # type: ign
 
 
 def test_the_probes_covered_every_planned_fault(session) -> None:  # type: ignore[no-untyped-def]
-    assert len(session["session"].results) == 16
+    assert len(session["session"].results) == 17
     assert Path(session["session"].run_dir, "inputs.jsonl").stat().st_size > 0

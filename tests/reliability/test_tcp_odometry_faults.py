@@ -48,6 +48,20 @@ def _sixty_mib_without_newline(s: Session) -> float:
     return s.robot.t
 
 
+def _junk_path_client(s: Session) -> float:
+    """A client on the TCP path port that sends junk and never reads, for 1 s."""
+    assert s.robot is not None
+    c = socket.create_connection(("127.0.0.1", int(s.ports["publish"] or 0)))
+    c.setblocking(False)
+    try:
+        c.send(b"GET / HTTP/1.1\r\n\r\n" * 3000)
+    except BlockingIOError:
+        pass
+    s.robot.wait_until(s.robot.t + 1.0)
+    s.extra["junk client"] = c  # closed at the end: it stays connected and never reads
+    return s.robot.t
+
+
 def _owner_line(data: bytes):  # type: ignore[no-untyped-def]
     def fault(s: Session) -> float:
         assert s.robot is not None
@@ -63,12 +77,13 @@ def _script(s: Session, out: dict[str, object]) -> None:
     s.probe("TCP odometry: a 10 kB line from the live sender", _owner_line(b"y" * 10_000 + b"\n"))
     s.probe("TCP odometry: 3000 x '[' and a 400-digit number from the live sender",
             _owner_line(b"[" * 3000 + b'\n{"x": 1' + b"0" * 399 + b', "y": 0, "yaw": 0}\n'))
+    s.probe("TCP paths: a client that sends junk and never reads", _junk_path_client)
     out["alive"] = s.threads_alive()
     late = socket.create_connection(("127.0.0.1", int(s.ports["publish"] or 0)))  # a new path client
     late.settimeout(10.0)
     out["late client line"] = late.recv(1 << 16)
     late.close()
-    for k in ("idle", "idle2"):
+    for k in ("idle", "idle2", "junk client"):
         s.extra.pop(k).close()
 
 
@@ -109,6 +124,12 @@ def test_lines_that_used_to_end_the_thread_are_skipped(session) -> None:  # type
 def test_no_thread_ended_and_tcp_paths_reach_a_new_client(session) -> None:  # type: ignore[no-untyped-def]
     assert all(session["alive"].values()), session["alive"]
     assert session["late client line"].startswith(b'{"type": ')
+
+
+def test_a_path_client_that_sends_junk_changes_nothing(session) -> None:  # type: ignore[no-untyped-def]
+    res = result(session["session"].results, "TCP paths: a client that sends junk")
+    assert res.max_gap_s <= RECOVERY_S
+    logged(res, r"paths: client 127\.0\.0\.1:\d+ connected")
 
 
 def test_nothing_was_logged_as_an_error_and_the_run_log_replays_bit_for_bit(session) -> None:  # type: ignore[no-untyped-def]
