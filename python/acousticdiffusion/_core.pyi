@@ -101,7 +101,7 @@ class OdasBindError(OdasError):
 # max_timestamp_jump_s.
 # Event dicts have a "type" key: "ssl", "sst", "audio", "connected" (+ "peer", "reading": the
 # connection read then or None), "disconnected" (+ "reason", "was_read"), "handover" ("connection"
-# now read, "from", "reason") or "error" (+ "kind", "offset", "message").
+# now read, "from", "reason", "idle": the one before delivered nothing) or "error" (+ "kind", "offset", "message").
 
 def check_host(host: str) -> None:
     """An IP address or a host name, checked without a lookup; ``OdasConfigError`` otherwise."""

@@ -221,12 +221,14 @@ pub enum LinkEvent {
         reason: String,
         was_read: bool,
     },
-    /// The stream passed from connection `from` (None: nobody was reading) to `to`, with why.
+    /// The stream passed from connection `from` to `to`, with why: `from` ended, or (`idle`) it
+    /// delivered nothing for `takeover_idle` while `to` was sending.
     Handover {
         stream: Stream,
-        from: Option<u64>,
+        from: u64,
         to: u64,
         reason: String,
+        idle: bool,
     },
     /// A malformed message, an implausible timeStamp, a partial hop, or bytes from a connection
     /// that waits; the stream goes on.
@@ -716,9 +718,10 @@ fn read_loop(shared: Arc<Shared>, stream: Stream, conn: u64, mut sock: TcpStream
                     );
                     let ev = LinkEvent::Handover {
                         stream,
-                        from: Some(conn),
+                        from: conn,
                         to: next,
                         reason,
+                        idle: true,
                     };
                     if !send(&tx, &shared, ev) {
                         return;
@@ -764,9 +767,10 @@ fn read_loop(shared: Arc<Shared>, stream: Stream, conn: u64, mut sock: TcpStream
             &shared,
             LinkEvent::Handover {
                 stream,
-                from: Some(conn),
+                from: conn,
                 to,
                 reason,
+                idle: false,
             },
         );
     }

@@ -222,28 +222,23 @@ fn a_new_connection_that_sends_replaces_a_silent_old_one() {
             LinkEvent::Error {
                 connection, error, ..
             } => format!("error {connection} {}", error.kind()),
-            LinkEvent::Handover { from, to, .. } => format!("handover {from:?} {to}"),
+            LinkEvent::Handover { from, to, idle, .. } => format!("handover {from} {to} {idle}"),
             LinkEvent::Sst(m) => format!("sst {}", m.timestamp),
             e => format!("{e:?}"),
         })
         .collect();
     // (The new one's bytes may be reported as waiting first: both take the takeover time.)
     let kinds: Vec<&String> = kinds.iter().filter(|k| *k != "error 2 unread").collect();
-    assert_eq!(kinds, ["handover Some(1) 2", "sst 6"]);
+    assert_eq!(kinds, ["handover 1 2 true", "sst 6"]);
     assert_eq!(l.status()[1].waiting, 1);
     // The old socket waits, unread and open; what it sends now is read if it takes the stream
     // back, which it does once the new one idles.
     old.write_all(msgs[1]).unwrap();
     let evs = collect(&l, |e| e.iter().any(|e| matches!(e, LinkEvent::Sst(_))));
     assert_eq!(sst_timestamps(&evs), vec![2]);
-    assert!(evs.iter().any(|e| matches!(
-        e,
-        LinkEvent::Handover {
-            from: Some(2),
-            to: 1,
-            ..
-        }
-    )));
+    assert!(evs
+        .iter()
+        .any(|e| matches!(e, LinkEvent::Handover { from: 2, to: 1, .. })));
     assert_eq!(l.status()[1].connections, 2);
 }
 
@@ -307,8 +302,9 @@ fn a_silent_client_cannot_take_a_stream_from_a_live_sender() {
     assert!(evs.iter().any(|e| matches!(
         e,
         LinkEvent::Handover {
-            from: Some(1),
+            from: 1,
             to: 3,
+            idle: false,
             ..
         }
     )));
@@ -348,8 +344,9 @@ fn odas_takes_a_stream_from_a_silent_client_that_connected_first() {
     assert!(evs.iter().any(|e| matches!(
         e,
         LinkEvent::Handover {
-            from: Some(1),
+            from: 1,
             to: 2,
+            idle: true,
             ..
         }
     )));

@@ -560,10 +560,12 @@ fn link_event<'py>(
             from,
             to,
             reason,
+            idle,
         } => {
             let d = connection_dict(py, "handover", stream, to)?;
             d.set_item("from", from)?;
             d.set_item("reason", reason)?;
+            d.set_item("idle", idle)?;
             d
         }
         LinkEvent::Error {

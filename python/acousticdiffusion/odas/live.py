@@ -90,12 +90,16 @@ class ConnectionEvent:
 
 @dataclasses.dataclass(frozen=True)
 class HandoverEvent:
-    """The stream passed from connection ``previous`` (None: nobody was read) to ``connection``."""
+    """The stream passed from connection ``previous`` to ``connection``: ``previous`` ended (an
+    ODAS restart or reconnect), or (``idle``) it delivered nothing for the takeover time while
+    ``connection`` was sending (a half-open socket of a dead ODAS, or a client that got the stream
+    first)."""
 
     stream: str
     connection: int
-    previous: int | None
+    previous: int
     reason: str
+    idle: bool = False
     received: float = math.nan
 
 
@@ -145,7 +149,7 @@ def to_event(d: dict[str, Any]) -> LinkEvent:
         return ConnectionEvent(d["stream"], d["connection"], False, d["reason"], was_read=d["was_read"],
                                received=received)
     if kind == "handover":
-        return HandoverEvent(d["stream"], d["connection"], d["from"], d["reason"], received=received)
+        return HandoverEvent(d["stream"], d["connection"], d["from"], d["reason"], d["idle"], received=received)
     if kind == "error":
         return ErrorEvent(d.get("stream", ""), d.get("connection"), d["offset"], d["message"], d.get("kind", ""),
                           received=received)

@@ -233,9 +233,12 @@ class RuntimeService:
             self.worker.submit(self.stage.feed(ev.track_ids, ev.samples), ts * self.timebase.hop_s)
         elif isinstance(ev, ConnectionEvent):
             self._on_connection(ev)
-        elif isinstance(ev, HandoverEvent):
-            self.bad.report(f"odas {ev.stream} handover", "ODAS %s: connection %d is read now: %s", ev.stream,
+        elif isinstance(ev, HandoverEvent) and ev.idle:  # a zombie socket of a dead ODAS, or a client that was first
+            self.bad.report(f"odas {ev.stream} takeover", "ODAS %s: connection %d is read now: %s", ev.stream,
                             ev.connection, ev.reason)
+        elif isinstance(ev, HandoverEvent):  # ODAS restarted or reconnected
+            self._conn_log.report(f"{ev.stream} handover", "ODAS %s: connection %d is read now: %s", ev.stream,
+                                  ev.connection, ev.reason)
         elif isinstance(ev, ErrorEvent):
             self.errors += 1
             self.bad.report(f"odas {ev.stream} {ev.kind}", "ODAS %s connection %s: %s", ev.stream, ev.connection,
@@ -262,10 +265,11 @@ class RuntimeService:
         if ev.connected and ev.reading is None:
             self._conn_log.report(f"{ev.stream} connected", "ODAS %s connection %d from %s", ev.stream, ev.connection,
                                   ev.detail)
-        elif ev.connected:  # a second sender on a live stream: not read while the first one delivers
-            self.bad.report(f"odas {ev.stream} waiting", "ODAS %s connection %d from %s waits unread: connection %d "
-                            "has the stream (it takes over only if that one ends or delivers nothing for %.2f s)",
-                            ev.stream, ev.connection, ev.detail, ev.reading, self.cfg.odas_listener.takeover_idle_s)
+        elif ev.connected:  # a restarted ODAS while its old socket drains, or a second client: not read yet
+            self._conn_log.report(f"{ev.stream} waiting", "ODAS %s connection %d from %s waits unread: connection %d "
+                                  "has the stream (it takes over only if that one ends or delivers nothing for %.2f s)",
+                                  ev.stream, ev.connection, ev.detail, ev.reading,
+                                  self.cfg.odas_listener.takeover_idle_s)
         elif ev.was_read:
             self._down.add(ev.stream)
             self._conn_log.report(f"{ev.stream} ended", "ODAS %s connection %d ended: %s", ev.stream, ev.connection,
