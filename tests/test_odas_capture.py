@@ -12,6 +12,7 @@ import pytest
 
 import acousticdiffusion._core as core
 from acousticdiffusion.odas import ARRAY_FRAME, OdasConfig, default_captures_dir, read_capture
+from acousticdiffusion.tomlconfig import ConfigError
 
 SCENES = ["caller_only", "caller_vs_phone", "caller_vs_speaker", "rotating_caller"]
 ROOT = default_captures_dir()
@@ -153,8 +154,10 @@ def test_malformed_capture_reports_errors_and_keeps_the_rest(tmp_path: Path) -> 
 def test_bad_input_raises_odas_error(tmp_path: Path) -> None:
     with pytest.raises(core.OdasError, match="no ssl.json"):
         read_capture(tmp_path)
-    with pytest.raises(core.OdasError, match="sample_rate = -1"):
-        read_capture(ROOT / "caller_only", OdasConfig(sample_rate=-1.0))
+    with pytest.raises(ConfigError, match=r"\[odas\] invalid config sample_rate = -1"):  # refused when built
+        OdasConfig(sample_rate=-1.0)
+    with pytest.raises(core.OdasConfigError, match="sample_rate = -1"):  # the core checks it too
+        core.read_odas_capture(str(ROOT / "caller_only"), config={"sample_rate": -1.0})
     with pytest.raises(core.OdasError, match="unknown config key `hop`"):
         core.parse_odas(b"", "ssl", config={"hop": 1})
     with pytest.raises(core.OdasError, match='kind = "x"'):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -110,7 +111,8 @@ def test_data_parallel_training_with_two_gloo_processes(tmp_path: Path) -> None:
         capture_output=True, text=True, env=env, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    steps = [json.loads(line)["step"] for line in proc.stdout.splitlines() if line.startswith("{")]
+    # (the two ranks share one stdout pipe: their lines can interleave, so find the objects, not lines)
+    steps = [json.loads(m)["step"] for m in re.findall(r'\{"step": \d+\}', proc.stdout)]
     assert steps == [6, 6]
     state = json.loads((tmp_path / "out" / "checkpoints" / "step-0000006" / "state.json").read_text())
     assert state["step"] == 6 and [h["step"] for h in state["history"]] == [1, 3, 6]

@@ -141,6 +141,16 @@ def test_odometry_feed_survives_every_bad_line_and_keeps_one_sender(transport: s
         feed.close()
 
 
+@pytest.mark.parametrize("transport", ["udp", "tcp"])
+def test_an_odometry_port_in_use_is_a_config_error(transport: str) -> None:
+    first = OdometryFeed(OdometryConfig(transport=transport, port=0))
+    try:
+        with pytest.raises(ConfigError, match=rf"\[odometry\] `port` = {first.port}: cannot listen .*in use"):
+            OdometryFeed(OdometryConfig(transport=transport, port=first.port))
+    finally:
+        first.close()
+
+
 def test_udp_paths_go_out_from_loopback() -> None:
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))

@@ -168,7 +168,8 @@ class OdometryFeed:
         self.policy = SenderPolicy(cfg.sender_timeout_s)
         kind = socket.SOCK_DGRAM if cfg.transport == "udp" else socket.SOCK_STREAM
         self._sock = socket.socket(socket.AF_INET, kind)
-        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        if cfg.transport == "tcp":  # (for UDP it would let a second runtime share the port silently)
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self._sock.bind((cfg.host, cfg.port))
         except OSError as exc:
