@@ -91,7 +91,7 @@ class OdasError(Exception):
     """ODAS link error (odas::OdasError): the base of the three variant classes below."""
 
 class OdasConfigError(OdasError, ValueError):
-    """An invalid ODAS config value or argument (odas::OdasError::Config)."""
+    """An invalid ODAS config value, listener setting or argument (odas::OdasError::Config); names the field and value."""
 
 class OdasParseError(OdasError, ValueError):
     """Malformed ODAS input (odas::OdasError::Parse, MessageTooLarge, Garbage, Truncated, Audio)."""
@@ -99,9 +99,21 @@ class OdasParseError(OdasError, ValueError):
 class OdasIoError(OdasError, OSError):
     """A file or socket error on the ODAS link (odas::OdasError::Io)."""
 
+class OdasBindError(OdasError, OSError):
+    """A listener port that cannot be bound (in use, not permitted, not local); names the port field."""
+
 # ``config`` dicts take the keys hop_size, sample_rate, max_message_bytes, extrinsic
-# (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy.
-# Event dicts have a "type" key: "ssl", "sst", "audio", "connected", "disconnected" or "error".
+# (tx, ty, tz, roll, pitch, yaw), near_vertical_elevation, min_activity, min_energy,
+# max_timestamp_jump_s.
+# Event dicts have a "type" key: "ssl", "sst", "audio", "connected" (+ "peer", "reading": the
+# connection read then or None), "disconnected" (+ "reason", "was_read"), "handover" ("connection"
+# now read, "from", "reason", "idle": the one before delivered nothing) or "error" (+ "kind", "offset", "message").
+
+def check_host(host: str) -> None:
+    """An IP address or a host name, checked without a lookup; ``OdasConfigError`` otherwise."""
+
+def check_odas_config(config: dict[str, Any]) -> None:
+    """Validate a ``config`` dict; ``OdasConfigError`` names the field and the value."""
 
 def read_odas_capture(
     path: str, *, channels: int | None = None, sample_bits: int = 16, config: dict[str, Any] | None = None
@@ -124,8 +136,9 @@ class OdasStreamParser:
     @property
     def buffered(self) -> int: ...
 
-class OdasListener:
-    """TCP server ODAS connects to; ports None disable a stream, 0 picks a free port."""
+class OdasListenerSettings:
+    """Listener settings, validated on construction (nothing is bound); ``OdasConfigError`` names
+    the field and the value. Ports None disable a stream, 0 picks a free port."""
 
     def __init__(
         self,
@@ -139,8 +152,14 @@ class OdasListener:
         sample_bits: int = 16,
         queue_capacity: int = 8192,
         join_window: int = 1024,
+        takeover_idle_s: float = 0.2,
         config: dict[str, Any] | None = None,
     ) -> None: ...
+
+class OdasListener:
+    """TCP server ODAS connects to (docs/odas.md: connection policy); binds on construction."""
+
+    def __init__(self, settings: OdasListenerSettings) -> None: ...
     def port(self, stream: str) -> int | None: ...
     def next_event(self, timeout: float | None = None) -> dict[str, Any] | None: ...
     def poll(self, max_events: int = 4096) -> list[dict[str, Any]]: ...

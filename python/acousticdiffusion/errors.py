@@ -7,8 +7,10 @@ and, where the kinds differ, per variant:
 
 * ``FieldError`` (``bev_field::FieldError``) and ``PlannerError`` (``planners::PlannerError``):
   ``ValueError``;
-* ``OdasError`` (``odas::OdasError``) with ``OdasConfigError`` (``ValueError``: a config value or
-  argument), ``OdasParseError`` (``ValueError``: malformed input) and ``OdasIoError`` (``OSError``).
+* ``OdasError`` (``odas::OdasError``) with ``OdasConfigError`` (``ValueError``: a config value,
+  listener setting or argument), ``OdasParseError`` (``ValueError``: malformed input),
+  ``OdasBindError`` (``OSError``: a listener port that cannot be bound) and ``OdasIoError``
+  (``OSError``: another file or socket error).
 
 The Python-side classes are defined here; the modules that raise them import them from here.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 from acousticdiffusion._core import (
     FieldError,
+    OdasBindError,
     OdasConfigError,
     OdasError,
     OdasIoError,
@@ -56,6 +59,7 @@ __all__ = [
     "FieldError",
     "LayoutError",
     "ModelNotFoundError",
+    "OdasBindError",
     "OdasConfigError",
     "OdasError",
     "OdasIoError",

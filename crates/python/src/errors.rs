@@ -18,7 +18,7 @@ create_exception!(
     _core,
     OdasError,
     PyException,
-    "ODAS link error (odas::OdasError), the base of OdasConfigError (ValueError), OdasParseError (ValueError) and OdasIoError (OSError); the message names the value, field or byte offset."
+    "ODAS link error (odas::OdasError), the base of OdasConfigError (ValueError), OdasParseError (ValueError), OdasBindError and OdasIoError (OSError); the message names the value, field or byte offset."
 );
 
 /// The kinds of `odas::OdasError`, each with its Python class below `OdasError`.
@@ -28,12 +28,15 @@ pub enum OdasKind {
     Config,
     /// `OdasParseError(OdasError, ValueError)`: malformed, oversized, truncated or stray input.
     Parse,
+    /// `OdasBindError(OdasError, OSError)`: a listener port that cannot be bound.
+    Bind,
     /// `OdasIoError(OdasError, OSError)`: a file or socket error.
     Io,
 }
 
 static ODAS_CONFIG_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static ODAS_PARSE_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static ODAS_BIND_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static ODAS_IO_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// `class name(*bases)` made by Python's `type()`: pyo3's exception macro takes one base, and a
@@ -66,8 +69,14 @@ pub fn odas_class(py: Python<'_>, kind: OdasKind) -> PyResult<Bound<'_, PyType>>
         OdasKind::Parse => (
             &ODAS_PARSE_ERROR,
             "OdasParseError",
-            "Malformed ODAS input: a bad message, one over the size cap, stray bytes, a truncated stream or audio that is not whole hops (odas::OdasError::Parse and its kin); a ValueError.",
+            "Malformed ODAS input: a bad message, one over the size cap, stray bytes, a truncated stream, audio that is not whole hops, an implausible timeStamp or bytes of a waiting connection (odas::OdasError::Parse and its kin); a ValueError.",
             py.get_type::<PyValueError>(),
+        ),
+        OdasKind::Bind => (
+            &ODAS_BIND_ERROR,
+            "OdasBindError",
+            "A listener port that cannot be bound: in use, not permitted or not a local address (odas::OdasError::Bind); an OSError naming the port field and value.",
+            py.get_type::<PyOSError>(),
         ),
         OdasKind::Io => (
             &ODAS_IO_ERROR,
@@ -96,12 +105,15 @@ pub fn odas_config_error(msg: impl Into<String>) -> PyErr {
 pub fn odas_err(e: odas::OdasError) -> PyErr {
     let kind = match &e {
         odas::OdasError::Config { .. } => OdasKind::Config,
+        odas::OdasError::Bind { .. } => OdasKind::Bind,
         odas::OdasError::Io { .. } => OdasKind::Io,
         odas::OdasError::Parse { .. }
         | odas::OdasError::MessageTooLarge { .. }
         | odas::OdasError::Garbage { .. }
         | odas::OdasError::Truncated { .. }
-        | odas::OdasError::Audio { .. } => OdasKind::Parse,
+        | odas::OdasError::Audio { .. }
+        | odas::OdasError::TimestampJump { .. }
+        | odas::OdasError::Unread { .. } => OdasKind::Parse,
     };
     odas_kind_err(kind, e.to_string())
 }
@@ -113,6 +125,7 @@ pub fn register_odas(m: &Bound<'_, PyModule>) -> PyResult<()> {
     for (name, kind) in [
         ("OdasConfigError", OdasKind::Config),
         ("OdasParseError", OdasKind::Parse),
+        ("OdasBindError", OdasKind::Bind),
         ("OdasIoError", OdasKind::Io),
     ] {
         m.add(name, odas_class(py, kind)?)?;

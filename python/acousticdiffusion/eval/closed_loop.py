@@ -1,7 +1,7 @@
 """Closed-loop trials (paper Table V): a planner drives the simulated robot through a scene.
 
 Per trial: the scene's ODAS output is simulated hop by hop from the robot's actual poses
-(``sim.world``), serialized as ODAS bytes and parsed back by the runtime's parser, pushed with
+(``closedloop.world``), serialized as ODAS bytes and parsed back by the runtime's parser, pushed with
 odometry and the (cached) recognitions into the runtime core, which replans at ``replan_period_s``
 with the given planner; the robot follows each published path (pure pursuit under the speed caps).
 Every planner sees the same scenes, start poses and simulator seeds; what ODAS reports then depends

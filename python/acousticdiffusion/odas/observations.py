@@ -7,11 +7,16 @@ compiled parser or listener (``OdasStreamParser.feed``, ``OdasLink``), ``from_ar
 frame radians derived by the Rust parser with the configured array extrinsic, and ``accepted`` is
 the parser's flag (``odas::accepted`` in crates/odas: active and not near-vertical, an empty slot
 never): nothing here applies that rule again.
+
+``received`` is transport metadata, not part of the observation: when the live listener queued the
+message (``time.monotonic()``, NaN offline). It takes no part in equality and is not written to the
+run log, so a replayed input equals the logged one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +29,10 @@ if TYPE_CHECKING:
 F64 = npt.NDArray[np.float64]
 
 
+def _received() -> Any:
+    return dataclasses.field(default=math.nan, compare=False, metadata={"logged": False})
+
+
 @dataclasses.dataclass(frozen=True)
 class SslObs:
     """One SSL message: P potentials."""
@@ -33,13 +42,15 @@ class SslObs:
     elevation: F64
     energy: F64
     accepted: npt.NDArray[np.bool_]
+    received: float = _received()  # time.monotonic() when the listener queued it (NaN offline)
 
     @classmethod
     def from_event(cls, ev: Mapping[str, Any]) -> SslObs:
         """From the compiled parser's / listener's SSL event dict."""
         return cls(int(ev["timestamp"]), np.asarray(ev["azimuth"], dtype=np.float64),
                    np.asarray(ev["elevation"], dtype=np.float64),
-                   np.asarray(ev["pots"], dtype=np.float64)[:, 3].copy(), np.asarray(ev["accepted"], dtype=bool))
+                   np.asarray(ev["pots"], dtype=np.float64)[:, 3].copy(), np.asarray(ev["accepted"], dtype=bool),
+                   float(ev.get("received", math.nan)))
 
     @classmethod
     def from_arrays(cls, a: SslArrays, i: int) -> SslObs:
@@ -59,13 +70,14 @@ class SstObs:
     elevation: F64
     activity: F64
     accepted: npt.NDArray[np.bool_]
+    received: float = _received()
 
     @classmethod
     def from_event(cls, ev: Mapping[str, Any]) -> SstObs:
         """From the compiled parser's / listener's SST event dict."""
         return cls(int(ev["timestamp"]), np.asarray(ev["id"], dtype=np.int64), np.asarray(ev["azimuth"], dtype=np.float64),
                    np.asarray(ev["elevation"], dtype=np.float64), np.asarray(ev["activity"], dtype=np.float64),
-                   np.asarray(ev["accepted"], dtype=bool))
+                   np.asarray(ev["accepted"], dtype=bool), float(ev.get("received", math.nan)))
 
     @classmethod
     def from_arrays(cls, a: SstArrays, i: int) -> SstObs:

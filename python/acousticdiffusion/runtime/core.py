@@ -132,6 +132,11 @@ class RuntimeCore:
         """10 Hz ticks applied to the field so far (the service times the input that closes one)."""
         return self.online.ticks_applied
 
+    @property
+    def skipped_before_odom(self) -> int:
+        """Ticks skipped because ODAS ran before the first odometry sample (a normal start-up order)."""
+        return self.online.skipped_before_odom
+
     def push(self, obs: Input) -> list[Plan]:
         t0 = time.perf_counter()
         if isinstance(obs, SslObs):

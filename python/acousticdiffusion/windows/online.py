@@ -82,6 +82,11 @@ class OnlineWindows:
         return self.assembler.odom
 
     @property
+    def skipped_before_odom(self) -> int:
+        """Ticks closed before the first odometry sample (no pose to place them at), skipped."""
+        return self.assembler.skipped_before_odom
+
+    @property
     def preferred_track(self) -> int | None:
         """The preferred ATTRACT track after the last applied tick (None: no caller)."""
         return self.builder.preferred_track
