@@ -88,12 +88,18 @@ def field_config_defaults() -> dict[str, float | int]: ...
 # --- odas --------------------------------------------------------------------------------------
 
 class OdasError(Exception):
-    """ODAS link error: bad config, unreadable capture or socket failure (odas::OdasError)."""
+    """ODAS link error (odas::OdasError): the base of the three variant classes below."""
 
-class OdasConfigError(OdasError):
-    """An invalid ODAS link or listener setting; the message names the field and the value."""
+class OdasConfigError(OdasError, ValueError):
+    """An invalid ODAS config value, listener setting or argument (odas::OdasError::Config); names the field and value."""
 
-class OdasBindError(OdasError):
+class OdasParseError(OdasError, ValueError):
+    """Malformed ODAS input (odas::OdasError::Parse, MessageTooLarge, Garbage, Truncated, Audio)."""
+
+class OdasIoError(OdasError, OSError):
+    """A file or socket error on the ODAS link (odas::OdasError::Io)."""
+
+class OdasBindError(OdasError, OSError):
     """A listener port that cannot be bound (in use, not permitted, not local); names the port field."""
 
 # ``config`` dicts take the keys hop_size, sample_rate, max_message_bytes, extrinsic

@@ -14,7 +14,7 @@ use odas::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{odas_err, OdasBindError, OdasConfigError, OdasError};
+use crate::errors::{odas_config_error, odas_err, register_odas, OdasError};
 
 const CONFIG_KEYS: &str =
     "hop_size, sample_rate, max_message_bytes, extrinsic, near_vertical_elevation, min_activity, min_energy, max_timestamp_jump_s";
@@ -25,7 +25,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
     let Some(d) = config else { return Ok(cfg) };
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        let bad = |e: PyErr| OdasConfigError::new_err(format!("config key `{key}` = {v}: {e}"));
+        let bad = |e: PyErr| odas_config_error(format!("config key `{key}` = {v}: {e}"));
         match key.as_str() {
             "hop_size" => cfg.hop_size = v.extract().map_err(bad)?,
             "sample_rate" => cfg.sample_rate = v.extract().map_err(bad)?,
@@ -45,7 +45,7 @@ fn odas_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<OdasConfig> {
                 };
             }
             _ => {
-                return Err(OdasConfigError::new_err(format!(
+                return Err(odas_config_error(format!(
                     "unknown config key `{key}` (known: {CONFIG_KEYS})"
                 )))
             }
@@ -59,7 +59,7 @@ fn stream_kind(kind: &str) -> PyResult<StreamKind> {
     match kind {
         "ssl" => Ok(StreamKind::Ssl),
         "sst" => Ok(StreamKind::Sst),
-        _ => Err(OdasError::new_err(format!(
+        _ => Err(odas_config_error(format!(
             "kind = {kind:?}: must be \"ssl\" or \"sst\""
         ))),
     }
@@ -138,6 +138,36 @@ fn put_bearing(
     }
 }
 
+/// The `accepted` flag of each entry from its `inactive` and `near_vertical` flags, by the odas
+/// crate's one rule ([`odas::accepted`]); a direction without a bearing has `near_vertical` false.
+fn accepted_flags(inactive: &[bool], near_vertical: &[bool]) -> Vec<bool> {
+    inactive
+        .iter()
+        .zip(near_vertical)
+        .map(|(&i, &nv)| odas::accepted(i, nv))
+        .collect()
+}
+
+/// The derived (N, K) arrays of whole-stream messages: azimuth, elevation, near_vertical, inactive
+/// and the `accepted` flag of the one rule.
+fn put_derived_arrays(
+    d: &Bound<'_, PyDict>,
+    (n, k): (usize, usize),
+    az: Vec<f64>,
+    el: Vec<f64>,
+    nv: Vec<bool>,
+    inactive: Vec<bool>,
+) -> PyResult<()> {
+    let py = d.py();
+    let acc = accepted_flags(&inactive, &nv);
+    d.set_item("azimuth", arr2(py, n, k, az))?;
+    d.set_item("elevation", arr2(py, n, k, el))?;
+    d.set_item("near_vertical", arr2(py, n, k, nv))?;
+    d.set_item("inactive", arr2(py, n, k, inactive))?;
+    d.set_item("accepted", arr2(py, n, k, acc))?;
+    Ok(())
+}
+
 /// The columns every message array has: `t` (seconds), `timestamp` (hop index) and `count`
 /// (entries per message), from (timestamp, count) pairs.
 fn time_columns<'py>(
@@ -157,7 +187,7 @@ fn time_columns<'py>(
 }
 
 /// SSL messages as arrays: timestamp (N,), t (N,), count (N,), pots (N, P, 4) = x, y, z, E
-/// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive (N, P).
+/// (NaN-padded to the largest P), azimuth/elevation (N, P), near_vertical/inactive/accepted (N, P).
 fn ssl_arrays<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
@@ -187,17 +217,14 @@ fn ssl_arrays<'py>(
     let d = time_columns(py, cfg, msgs.iter().map(|m| (m.timestamp, m.pots.len())))?;
     d.set_item("pots", arr3(py, (n, p, 4), pots))?;
     if derive {
-        d.set_item("azimuth", arr2(py, n, p, az))?;
-        d.set_item("elevation", arr2(py, n, p, el))?;
-        d.set_item("near_vertical", arr2(py, n, p, nv))?;
-        d.set_item("inactive", arr2(py, n, p, inactive))?;
+        put_derived_arrays(&d, (n, p), az, el, nv, inactive)?;
     }
     Ok(d)
 }
 
 /// SST messages as arrays: timestamp, t, count (N,), id (N, S) (0 = empty), tag_code (N, S) into
 /// tag_names (the distinct tags, "" first),
-/// xyz (N, S, 3), activity (N, S), azimuth/elevation (N, S), near_vertical/inactive (N, S).
+/// xyz (N, S, 3), activity (N, S), azimuth/elevation (N, S), near_vertical/inactive/accepted (N, S).
 fn sst_arrays<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
@@ -246,10 +273,7 @@ fn sst_arrays<'py>(
     d.set_item("xyz", arr3(py, (n, s, 3), xyz))?;
     d.set_item("activity", arr2(py, n, s, act))?;
     if derive {
-        d.set_item("azimuth", arr2(py, n, s, az))?;
-        d.set_item("elevation", arr2(py, n, s, el))?;
-        d.set_item("near_vertical", arr2(py, n, s, nv))?;
-        d.set_item("inactive", arr2(py, n, s, inactive))?;
+        put_derived_arrays(&d, (n, s), az, el, nv, inactive)?;
     }
     Ok(d)
 }
@@ -335,7 +359,7 @@ fn read_odas_capture<'py>(
 }
 
 /// Parses a whole byte buffer of one stream; returns {"messages": dict of arrays, "errors":
-/// [(offset, message)]}. `derive=False` leaves out azimuth, elevation, near_vertical, inactive.
+/// [(offset, message)]}. `derive=False` leaves out azimuth, elevation, near_vertical, inactive, accepted.
 #[pyfunction]
 #[pyo3(signature = (data, kind, *, derive=true, config=None))]
 fn parse_odas<'py>(
@@ -378,15 +402,44 @@ fn events_to_arrays<'py>(
 
 // --- events as dicts --------------------------------------------------------------------------
 
+/// The keys every message event has: `type`, `timestamp` (hop index) and `t` (seconds).
+fn message_dict<'py>(
+    py: Python<'py>,
+    kind: &str,
+    cfg: &OdasConfig,
+    timestamp: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type", kind)?;
+    d.set_item("timestamp", timestamp)?;
+    d.set_item("t", cfg.time_of(timestamp))?;
+    Ok(d)
+}
+
+/// The derived keys of one message's directions: azimuth, elevation, near_vertical, inactive and
+/// the `accepted` flag of the one rule.
+fn put_derived(
+    d: &Bound<'_, PyDict>,
+    cfg: &OdasConfig,
+    xyz: impl Iterator<Item = (f64, f64, f64)>,
+    inactive: Vec<bool>,
+) -> PyResult<()> {
+    let py = d.py();
+    let (az, el, nv) = bearings(cfg, xyz);
+    d.set_item("accepted", accepted_flags(&inactive, &nv).into_pyarray(py))?;
+    d.set_item("azimuth", az.into_pyarray(py))?;
+    d.set_item("elevation", el.into_pyarray(py))?;
+    d.set_item("near_vertical", nv.into_pyarray(py))?;
+    d.set_item("inactive", inactive.into_pyarray(py))?;
+    Ok(())
+}
+
 fn ssl_event<'py>(
     py: Python<'py>,
     cfg: &OdasConfig,
     m: &SslMessage,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("type", "ssl")?;
-    d.set_item("timestamp", m.timestamp)?;
-    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let d = message_dict(py, "ssl", cfg, m.timestamp)?;
     let p = m.pots.len();
     let pots: Vec<f64> = m
         .pots
@@ -394,18 +447,8 @@ fn ssl_event<'py>(
         .flat_map(|q| [q.x, q.y, q.z, q.energy])
         .collect();
     d.set_item("pots", arr2(py, p, 4, pots))?;
-    let (az, el, nv) = bearings(cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)));
-    d.set_item("azimuth", az.into_pyarray(py))?;
-    d.set_item("elevation", el.into_pyarray(py))?;
-    d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item(
-        "inactive",
-        m.pots
-            .iter()
-            .map(|q| cfg.pot_inactive(q))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    let inactive = m.pots.iter().map(|q| cfg.pot_inactive(q)).collect();
+    put_derived(&d, cfg, m.pots.iter().map(|q| (q.x, q.y, q.z)), inactive)?;
     Ok(d)
 }
 
@@ -414,10 +457,7 @@ fn sst_event<'py>(
     cfg: &OdasConfig,
     m: &SstMessage,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("type", "sst")?;
-    d.set_item("timestamp", m.timestamp)?;
-    d.set_item("t", cfg.time_of(m.timestamp))?;
+    let d = message_dict(py, "sst", cfg, m.timestamp)?;
     let s = m.slots.len();
     d.set_item(
         "id",
@@ -448,18 +488,8 @@ fn sst_event<'py>(
             .collect::<Vec<_>>()
             .into_pyarray(py),
     )?;
-    let (az, el, nv) = bearings(cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)));
-    d.set_item("azimuth", az.into_pyarray(py))?;
-    d.set_item("elevation", el.into_pyarray(py))?;
-    d.set_item("near_vertical", nv.into_pyarray(py))?;
-    d.set_item(
-        "inactive",
-        m.slots
-            .iter()
-            .map(|q| cfg.slot_inactive(q))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    let inactive = m.slots.iter().map(|q| cfg.slot_inactive(q)).collect();
+    put_derived(&d, cfg, m.slots.iter().map(|q| (q.x, q.y, q.z)), inactive)?;
     Ok(d)
 }
 
@@ -640,7 +670,7 @@ fn stream_by_name(name: &str) -> PyResult<Stream> {
         .into_iter()
         .find(|s| s.name() == name)
         .ok_or_else(|| {
-            OdasError::new_err(format!(
+            odas_config_error(format!(
                 "stream = {name:?}: must be ssl, sst, separated or postfiltered"
             ))
         })
@@ -708,7 +738,7 @@ impl PyListenerSettings {
     ) -> PyResult<Self> {
         // (Only what a Duration cannot hold is refused here; `validate` checks the range.)
         if !(takeover_idle_s.is_finite() && (0.0..=1e6).contains(&takeover_idle_s)) {
-            return Err(OdasConfigError::new_err(format!(
+            return Err(odas_config_error(format!(
                 "invalid config takeover_idle_s = {takeover_idle_s}: must be 0.01..=60 seconds"
             )));
         }
@@ -799,7 +829,7 @@ impl PyListener {
         let l = self.get()?;
         let deadline = match timeout {
             Some(t) if !(t.is_finite() && t >= 0.0) => {
-                return Err(OdasError::new_err(format!(
+                return Err(odas_config_error(format!(
                     "timeout = {t}: must be a non-negative number of seconds"
                 )))
             }
@@ -869,9 +899,7 @@ impl PyListener {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("OdasError", m.py().get_type::<OdasError>())?;
-    m.add("OdasConfigError", m.py().get_type::<OdasConfigError>())?;
-    m.add("OdasBindError", m.py().get_type::<OdasBindError>())?;
+    register_odas(m)?;
     m.add_function(wrap_pyfunction!(check_odas_config, m)?)?;
     m.add_function(wrap_pyfunction!(check_host, m)?)?;
     m.add_class::<PyListenerSettings>()?;

@@ -1,7 +1,7 @@
 """Closed-loop trials (paper Table V): a planner drives the simulated robot through a scene.
 
 Per trial: the scene's ODAS output is simulated hop by hop from the robot's actual poses
-(``sim.world``), serialized as ODAS bytes and parsed back by the runtime's parser, pushed with
+(``closedloop.world``), serialized as ODAS bytes and parsed back by the runtime's parser, pushed with
 odometry and the (cached) recognitions into the runtime core, which replans at ``replan_period_s``
 with the given planner; the robot follows each published path (pure pursuit under the speed caps).
 Every planner sees the same scenes, start poses and simulator seeds; what ODAS reports then depends
@@ -18,15 +18,18 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion import _core
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.dataset.config import SynthConfig
 from acousticdiffusion.metrics import windowed_error
+from acousticdiffusion.runtime.config import LoopConfig
 from acousticdiffusion.runtime.core import Plan, RuntimeCore
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.scenes.library import Library
 from acousticdiffusion.scenes.scene import Scene
-from acousticdiffusion.sim.follower import FollowerConfig, PathFollower
-from acousticdiffusion.sim.world import ClosedLoopWorld
-from acousticdiffusion.windows.observations import OdomObs, ssl_from_event, sst_from_event
+from acousticdiffusion.closedloop.follower import FollowerConfig, PathFollower
+from acousticdiffusion.closedloop.world import ClosedLoopWorld
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +73,7 @@ def plan_error_deg(plan: Plan, caller_xy: tuple[float, float]) -> float:
     x, y, yaw = plan.pose
     target = math.atan2(caller_xy[1] - y, caller_xy[0] - x) - yaw
     h = plan.heading
-    return abs(math.degrees(math.remainder((0.0 if h is None else h) - target, 2 * math.pi)))
+    return abs(math.degrees(wrap((0.0 if h is None else h) - target)))
 
 
 def compute_ms(plan: Plan) -> float:
@@ -85,8 +88,11 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
         raise ValueError(f"scene {scene.index} has no caller: closed-loop trials need one")
     caller = (callers[0].x, callers[0].y)
     world = ClosedLoopWorld(scene, library, cfg, with_audio=False)
-    core = RuntimeCore(planner, cfg.windows, cfg.odas, library.speech_threshold, library.beta,
-                       trial.replan_period_s, trial.seed)
+    # the paper's fixed replanning period: no early replan on a new target (docs/runtime.md, Table V)
+    loop = LoopConfig(replan_period_s=trial.replan_period_s, seed=trial.seed, replan_on_new_target=False,
+                      min_replan_s=min(LoopConfig().min_replan_s, trial.replan_period_s))
+    core = RuntimeCore(planner, loop=loop, windows=cfg.windows, odas=cfg.odas,
+                       speech_threshold=library.speech_threshold, beta=library.beta)
     ex = cfg.expert
     follower = PathFollower(FollowerConfig(v_max=ex.v_max, w_max=ex.w_max))
     conf = cfg.odas.core_dict()
@@ -101,10 +107,10 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
             new += core.push(OdomObs(ts * hop_s, float(pose[0]), float(pose[1]), float(pose[2])))
             for ev in parsers["ssl"].feed(ssl):
                 if ev["type"] == "ssl":
-                    new += core.push(ssl_from_event(ev))
+                    new += core.push(SslObs.from_event(ev))
             for ev in parsers["sst"].feed(sst):
                 if ev["type"] == "sst":
-                    new += core.push(sst_from_event(ev))
+                    new += core.push(SstObs.from_event(ev))
         for r in chunk.recognitions:
             core.push(r)
         for p in new:

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion import atomic
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odasloop.robot import ScriptedMotion
 from acousticdiffusion.odasloop.scene import LoopScene, RobotStart, RoomSpec, SourceSpec, validate
 from acousticdiffusion.scenes.library import CALLER_CLASSES, CLASSES, SPEAKER_CLASSES
@@ -95,7 +96,7 @@ def sample_scene(i: int, spec: CorpusSpec) -> tuple[LoopScene, ScriptedMotion]:
             x, y = start[0] + r * math.cos(a), start[1] + r * math.sin(a)
             if not (0.4 < x < lx - 0.4 and 0.4 < y < ly - 0.4):
                 continue
-            if any(abs(math.remainder(a - math.atan2(s.position_m[1] - start[1], s.position_m[0] - start[0]), 2 * math.pi))
+            if any(abs(wrap(a - math.atan2(s.position_m[1] - start[1], s.position_m[0] - start[0])))
                    < math.radians(30.0) for s in sources):
                 continue
             break

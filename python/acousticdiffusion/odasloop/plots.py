@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from acousticdiffusion import atomic
+from acousticdiffusion.angles import wrap
 
 ROLE_COLORS = {"caller": "tab:green", "competing": "tab:orange", "distractor": "tab:red"}
 
@@ -18,7 +19,7 @@ def plot_trial(result: dict[str, Any], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from acousticdiffusion.sim.follower import to_odom
+    from acousticdiffusion.closedloop.follower import to_odom
 
     poses = np.asarray(result["poses"], dtype=np.float64)
     fig, axes = plt.subplots(2, 2, figsize=(13, 9.5))
@@ -59,7 +60,7 @@ def plot_trial(result: dict[str, Any], path: Path) -> Path:
     ax = axes[1, 1]
     tr = result.get("truth_azimuth_deg") or {}
     yaw = result.get("array_yaw_deg", 0.0)
-    to_base = lambda a: (np.asarray(a, dtype=np.float64) + yaw + 180.0) % 360.0 - 180.0  # noqa: E731
+    to_base = lambda a: wrap(np.asarray(a, dtype=np.float64) + yaw, 360.0)  # noqa: E731
     for s in result["sources"]:
         if s["name"] in tr:
             ax.plot(tr["t"], to_base(tr[s["name"]]), ".", ms=2, color=ROLE_COLORS.get(s["role"], "k"), label=f"truth: {s['name']}")

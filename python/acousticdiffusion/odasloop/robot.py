@@ -23,7 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.sim.follower import PathFollower
+from acousticdiffusion.angles import wrap
+from acousticdiffusion.closedloop.follower import PathFollower
+from acousticdiffusion.odas.observations import SstObs
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +85,7 @@ class Unicycle:
             self.v = 0.0
             nx, ny = x, y
         self.distance_m += math.hypot(nx - x, ny - y)
-        self.pose = (nx, ny, math.remainder(yaw + self.w * dt, 2 * math.pi))
+        self.pose = (nx, ny, wrap(yaw + self.w * dt))
         return self.pose
 
     def advance(self, command: Callable[[Pose], tuple[float, float]], duration: float, dt: float = 0.01) -> Pose:
@@ -148,10 +150,10 @@ def straight_path(bearing: float, length_m: float, points: int = 80) -> np.ndarr
 
 class OdasGoalController:
     """The ODAS-goal baseline: toward the bearing of the most active SST track, replanned every
-    ``period_s``; the path is as long as 8 s at full speed. ``latest_sst`` gives the newest parsed SST
-    message (bearings in base_link, flags applied)."""
+    ``period_s``; the path is as long as 8 s at full speed. ``latest_sst`` gives the newest SST message
+    (``SstObs``: bearings in base_link, the parser's ``accepted`` flag)."""
 
-    def __init__(self, latest_sst: Callable[[], dict[str, Any] | None], period_s: float = 0.65,
+    def __init__(self, latest_sst: Callable[[], SstObs | None], period_s: float = 0.65,
                  follower: PathFollower | None = None) -> None:
         self.latest_sst = latest_sst
         self.period_s = period_s
@@ -161,15 +163,12 @@ class OdasGoalController:
         self.received: list[dict[str, Any]] = []
 
     @staticmethod
-    def goal_bearing(msg: dict[str, Any] | None) -> float | None:
-        """Bearing (base frame) of the most active live track that is neither inactive nor near-vertical."""
-        if msg is None:
+    def goal_bearing(msg: SstObs | None) -> float | None:
+        """Bearing (base frame) of the most active accepted track (active, not near-vertical)."""
+        if msg is None or not msg.accepted.any():
             return None
-        ok = (np.asarray(msg["id"]) != 0) & ~np.asarray(msg["inactive"]) & ~np.asarray(msg["near_vertical"])
-        if not ok.any():
-            return None
-        act = np.where(ok, np.asarray(msg["activity"], dtype=np.float64), -1.0)
-        return float(np.asarray(msg["azimuth"])[int(np.argmax(act))])
+        act = np.where(msg.accepted, msg.activity, -1.0)
+        return float(msg.azimuth[int(np.argmax(act))])
 
     def poll(self, t: float, pose: Pose) -> None:
         if t + 1e-9 < self._next:

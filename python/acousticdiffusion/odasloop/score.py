@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from acousticdiffusion import metrics
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.odasloop.array import array_pose
 
@@ -28,7 +29,7 @@ ASSOCIATE_DEG = 25.0
 def heading_errors(poses: F64, target_xy: tuple[float, float]) -> F64:
     """(N,) degrees between each pose's heading and its bearing to ``target_xy``; poses (N, 4) = t, x, y, yaw."""
     b = np.arctan2(target_xy[1] - poses[:, 2], target_xy[0] - poses[:, 1])
-    return np.degrees(np.abs(metrics.wrap(b - poses[:, 3])))
+    return np.degrees(np.abs(wrap(b - poses[:, 3])))
 
 
 def approach(poses: F64, target_xy: tuple[float, float], window_s: float = 10.24) -> dict[str, Any]:
@@ -52,7 +53,7 @@ def true_azimuths(poses: F64, times: F64, sources_xyz: F64, base_height_m: float
     for j, i in enumerate(idx):
         centre, yaw = array_pose((poses[i, 1], poses[i, 2], poses[i, 3]), base_height_m, extrinsic)
         d = sources_xyz - centre
-        out[j] = metrics.wrap(np.arctan2(d[:, 1], d[:, 0]) - yaw)
+        out[j] = wrap(np.arctan2(d[:, 1], d[:, 0]) - yaw)
     return out
 
 
@@ -74,7 +75,7 @@ def odas_accuracy(sst: dict[str, np.ndarray], truth_az: F64, caller: int | None,
     live = (sst["id"] != 0) & (sst["activity"] >= min_activity)
     if sst["t"].size == 0:
         return {"messages": 0}
-    err = np.degrees(np.abs(metrics.wrap(sst["azimuth"][:, :, None] - truth_az[:, None, :])))  # (T, slots, S)
+    err = np.degrees(np.abs(wrap(sst["azimuth"][:, :, None] - truth_az[:, None, :])))  # (T, slots, S)
     err = np.where(live[:, :, None], err, np.inf)
     nearest = err.min(axis=1)  # (T, S)
     tracked = nearest <= tracked_deg
@@ -107,7 +108,7 @@ def associate(sst: dict[str, np.ndarray], truth_az: F64, names: list[str], min_a
         rec: dict[str, Any] = {"first_t": float(sst["t"][all_rows[0]]), "last_t": float(sst["t"][all_rows[-1]]),
                                "live_messages": int(rows.size), "source": None, "median_error_deg": None}
         if rows.size:
-            e = np.degrees(np.abs(metrics.wrap(sst["azimuth"][rows, slots][:, None] - truth_az[rows])))
+            e = np.degrees(np.abs(wrap(sst["azimuth"][rows, slots][:, None] - truth_az[rows])))
             med = np.median(e, axis=0)
             j = int(np.argmin(med))
             rec["median_error_deg"] = float(med[j])

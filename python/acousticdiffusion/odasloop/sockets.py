@@ -22,6 +22,7 @@ from typing import Any
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import OdasConfig
+from acousticdiffusion.odas.observations import SstObs
 from acousticdiffusion.odasloop.odaslive import OdasDied, OdasProcess
 
 log = logging.getLogger(__name__)
@@ -148,10 +149,11 @@ class OdasTee:
     def current(self) -> Generation:
         return self.generations[-1]
 
-    def latest_sst(self) -> dict[str, Any] | None:
+    def latest_sst(self) -> SstObs | None:
+        """The current run's newest SST message, as the stream's one observation type."""
         with self._cv:
             g = self.generations[-1] if self.generations else None
-            return g.sst[-1] if g is not None and g.sst else None
+            return SstObs.from_event(g.sst[-1]) if g is not None and g.sst else None
 
     def wait_answered(self, timestamp: int, timeout: float, proc: OdasProcess) -> None:
         """Until the current run's SST, SSL and separated streams reached ``timestamp``."""

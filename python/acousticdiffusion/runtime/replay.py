@@ -18,12 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.odas.captures import read_capture
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.runtime.core import Input, Plan, RuntimeCore
 from acousticdiffusion.runtime.recognition import RecognitionStage
 from acousticdiffusion.windows.assembler import OdomHistory
-from acousticdiffusion.windows.observations import OdomObs, SslObs, SstObs
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs
 
 BearingFn = Callable[[float], float | None]
 
@@ -70,16 +72,9 @@ def capture_inputs(folder: str | Path, odas: OdasConfig, stage: RecognitionStage
                 yield odo[j]
                 j += 1
         if i < len(ssl):
-            c = int(ssl.count[i])
-            acc = ~(ssl.inactive[i, :c] | ssl.near_vertical[i, :c])
-            yield SslObs(int(ssl.timestamp[i]), ssl.azimuth[i, :c].copy(), ssl.elevation[i, :c].copy(),
-                         ssl.pots[i, :c, 3].copy(), acc)
+            yield ssl.obs(i)
         if i < len(sst):
-            c = int(sst.count[i])
-            ids = sst.id[i, :c].copy()
-            acc = ~(sst.inactive[i, :c] | sst.near_vertical[i, :c]) & (ids != 0)
-            yield SstObs(int(sst.timestamp[i]), ids, sst.azimuth[i, :c].copy(), sst.elevation[i, :c].copy(),
-                         sst.activity[i, :c].copy(), acc)
+            yield sst.obs(i)
             h = hop_of_ts.get(int(sst.timestamp[i]))
             if stage is not None and audio is not None and h is not None:
                 yield from stage.recognize(stage.feed(audio.track_ids[h], audio.samples[h]), t)
@@ -112,7 +107,7 @@ def caller_truth(folder: str | Path, odas: OdasConfig, odometry: Sequence[OdomOb
             if pose is None:
                 return None
             x, y, yaw = pose
-            return math.remainder(math.atan2(c["y"] - y, c["x"] - x) - yaw, 2 * math.pi)
+            return wrap(math.atan2(c["y"] - y, c["x"] - x) - yaw)
 
         return sim_bearing
     if c.get("trajectory"):
@@ -124,7 +119,7 @@ def caller_truth(folder: str | Path, odas: OdasConfig, odometry: Sequence[OdomOb
 
     def real_bearing(t: float) -> float | None:
         a = float(np.interp(t, ts, np.unwrap(az))) if ts.size > 1 else float(az[0])
-        return math.remainder(a + yaw, 2 * math.pi)
+        return wrap(a + yaw)
 
     return real_bearing
 
@@ -145,5 +140,5 @@ def tick_errors(plans: Sequence[Plan], truth: BearingFn, after_s: float = 3.0) -
         if i < 0 or b is None:
             continue
         h = live[i].heading
-        out.append(180.0 if h is None else abs(math.degrees(math.remainder(h - b, 2 * math.pi))))
+        out.append(180.0 if h is None else abs(math.degrees(wrap(h - b))))
     return np.asarray(out)

@@ -22,12 +22,8 @@ import numpy as np
 
 from acousticdiffusion import atomic
 from acousticdiffusion.runtime.core import Health, Input, TrackReset
-from acousticdiffusion.windows.observations import (
-    OdomObs,
-    RecognitionObs,
-    SslObs,
-    SstObs,
-)
+from acousticdiffusion.odas.observations import SslObs, SstObs
+from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
 
 log = logging.getLogger(__name__)
 
@@ -38,12 +34,17 @@ _TYPES = {v: k for k, v in _KINDS.items()}
 _DTYPES = {"accepted": np.bool_, "ids": np.int64, "latent": np.float32}
 
 
+def _logged_fields(cls: type) -> list[dataclasses.Field[Any]]:
+    """The fields an input is logged with: transport metadata (``SslObs.received``) is not."""
+    return [f for f in dataclasses.fields(cls) if f.metadata.get("logged", True)]
+
+
 def encode_input(obs: Input) -> dict[str, Any]:
     kind = _KINDS.get(type(obs))
     if kind is None:
         raise TypeError(f"not a runtime input: {type(obs).__name__}")
     d: dict[str, Any] = {"type": kind}
-    for f in dataclasses.fields(obs):  # type: ignore[arg-type]
+    for f in _logged_fields(type(obs)):
         v = getattr(obs, f.name)
         d[f.name] = v.tolist() if isinstance(v, np.ndarray) else v
     return d
@@ -56,7 +57,7 @@ def decode_input(d: dict[str, Any]) -> Input:
     if cls is None:
         raise ValueError(f"run log: unknown input type {kind!r}")
     kwargs = {}
-    for f in dataclasses.fields(cls):
+    for f in _logged_fields(cls):
         v = d[f.name]
         if isinstance(v, list):
             v = np.asarray(v, dtype=_DTYPES.get(f.name, np.float64))

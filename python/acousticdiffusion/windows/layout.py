@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+from acousticdiffusion.errors import LayoutError
+
 LAYOUT_VERSION = "ad-windows-1"
 
 # --- BEV stack [BEV_CHANNELS, BEV_SIZE, BEV_SIZE] float32 -----------------------------------------
@@ -93,10 +95,6 @@ SUPERVISION_ARRAYS = ("target", "source", "source_mask")
 METADATA_ARRAYS = tuple(k for k in ARRAYS if k not in INPUT_ARRAYS + SUPERVISION_ARRAYS)
 
 
-class LayoutError(ValueError):
-    """Data or a model was made with another window layout."""
-
-
 def check_layout_version(found: object, where: str) -> None:
     """Raise ``LayoutError`` unless ``found`` equals ``LAYOUT_VERSION``."""
     if found != LAYOUT_VERSION:
@@ -104,8 +102,3 @@ def check_layout_version(found: object, where: str) -> None:
             f"{where}: window layout version {found!r} does not match this code's {LAYOUT_VERSION!r}; "
             "regenerate the data (acousticdiffusion synth) or use the matching code version"
         )
-
-
-def wrap_angle(a: float) -> float:
-    """Angle in [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
