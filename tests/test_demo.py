@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from acousticdiffusion import cli
+from acousticdiffusion.runtime.runlog import read_plans
 from synth_helpers import needs_espeak
 
 
@@ -17,8 +18,14 @@ def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> N
     assert m["plans"] >= 10 and m["duration_s"] >= 9.9
     assert m["replay"]["identical"] and m["replay"]["plans"] == m["plans"] + m["holds"]
     assert m["distance_driven_m"] > 0.2  # the simulated robot followed the published paths
+    # What the robot received over UDP: the published paths in order, none altered. The emulator stops
+    # listening when its scene ends, so a plan still being computed then (replans take ~0.4 s on a
+    # loaded 2-core machine) is published to nobody: the received paths are a prefix of the published.
     truth = json.loads((tmp_path / "truth.json").read_text())
-    assert len(truth["plans"]) >= m["plans"]  # what the robot received over UDP
+    published = [p for p in read_plans(tmp_path / "run") if p["type"] == "path"]
+    received = truth["plans"]
+    assert len(received) >= 10
+    assert [(p["seq"], p["t"]) for p in received] == [(p["seq"], p["t"]) for p in published[: len(received)]]
     assert {"tick", "plan", "denoiser", "encoder"} <= set(m["latency"]["stages"])
     png = (tmp_path / "demo.png").read_bytes()
     assert png[:4] == b"\x89PNG" and len(png) > 20_000

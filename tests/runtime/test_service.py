@@ -76,3 +76,29 @@ def test_run_log_replays_bit_for_bit(session, tmp_path: Path) -> None:  # type: 
     assert lat["stages"]["denoiser"]["count"] == sum(p["type"] == "path" for p in recorded)
     # seeds are a capture option: a run log replays with the seed it ran with
     assert cli.main(["replay", str(run_dir), "--seeds", "0-1", "--out", str(tmp_path / "seeds")]) == 2
+
+
+def test_a_slow_plan_is_not_read_as_silent_inputs(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """On a loaded CPU one replan can take longer than ``odom_stale_s`` (0.3 s) while the odometry
+    sender and ODAS go on. What arrived during the plan proves them alive: health is judged when the
+    inputs are taken, so the service must keep planning instead of holding after every replan (the
+    demo once drove 0.01 m in 10 s this way)."""
+    import time
+
+    from acousticdiffusion.runtime.planner import PolicyPlanner
+
+    plan = PolicyPlanner.plan
+
+    def slow_plan(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        time.sleep(0.5)
+        return plan(self, *args, **kwargs)
+
+    monkeypatch.setattr(PolicyPlanner, "plan", slow_plan)
+    cfg = RuntimeConfig(runtime=LoopConfig(log_dir="", status_every_s=60.0))
+    res = run_loopback(cfg, [(CAPTURE, EmulatorSettings(max_hops=500))])
+    paths = [(t, m) for t, m in res.messages if m["type"] == "path"]
+    last_path = paths[-1][0] if paths else 0.0
+    stale_holds = [m["reason"] for t, m in res.messages if m["type"] == "hold" and t < last_path  # while streaming
+                   and ("no odometry" in m["reason"] or "no ODAS message" in m["reason"])]
+    assert len(paths) >= 4
+    assert not stale_holds, stale_holds

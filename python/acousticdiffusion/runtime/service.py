@@ -365,6 +365,10 @@ class RuntimeService:
             while not self._stop.is_set():
                 items: list[Any] = []
                 self._guard("inputs", lambda: items.extend(self._turn_inputs()))
+                # Health is judged at the moment the inputs were taken, against what had arrived by then:
+                # a long plan in this turn delays the service, not ODAS or the odometry sender, and must
+                # not read as their silence (on a loaded CPU every replan would otherwise end in a hold).
+                looked = time.monotonic()
                 for item in items:
                     if isinstance(item, OdomSample):
                         self._guard("odometry", self._odom_sample, item)
@@ -374,7 +378,7 @@ class RuntimeService:
                 self._guard("recognitions", self._recognitions)
                 now = time.monotonic()
                 self._guard("audio", self._audio_arrival, now)
-                self._guard("health", self._check_health, now)
+                self._guard("health", self._check_health, looked)
                 if self.runlog is not None:
                     self._guard("run log", self.runlog.maybe_flush)
                 if now - last_status >= self.cfg.runtime.status_every_s:
