@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("acousticdiffusion.eval.cli", "regenerate the paper's tables II-V (offline and closed loop) and plots"),
     "run": ("acousticdiffusion.runtime.run_cli", "the robot runtime: ODAS + odometry in, a path out every replanning cycle"),
     "replay": ("acousticdiffusion.runtime.replay_cli", "run the runtime loop offline over an ODAS capture or a recorded run"),
+    "export-mcap": ("acousticdiffusion.runtime.viz.export_cli", "convert a run log to MCAP for Foxglove (belief, tracks, paths, holds)"),
     "config": ("acousticdiffusion.config_cli", "print or copy a shipped default config (robot, synth, field, policy)"),
 }
 

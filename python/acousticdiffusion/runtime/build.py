@@ -9,6 +9,7 @@ from acousticdiffusion.recognizer.config import RecognizerConfig
 from acousticdiffusion.resources import resolve_model
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import RuntimeCore
+from acousticdiffusion.runtime.observer import TickObserver
 from acousticdiffusion.runtime.planner import Planner, PolicyPlanner
 from acousticdiffusion.runtime.recognition import RecognitionStage
 from acousticdiffusion.windows.layout import LAYOUT_VERSION
@@ -31,7 +32,8 @@ def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPl
     return PolicyPlanner(policy, align=cfg.runtime.align)
 
 
-def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None) -> RuntimeCore:
+def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None,
+               observer: TickObserver | None = None) -> RuntimeCore:
     planner = planner or load_policy_planner(cfg, stage.recognizer.backend.name)
     return RuntimeCore(planner, loop=cfg.runtime, windows=cfg.windows, odas=cfg.odas,
-                       speech_threshold=stage.speech_threshold, beta=stage.beta)
+                       speech_threshold=stage.speech_threshold, beta=stage.beta, observer=observer)

@@ -27,6 +27,7 @@ from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.policy.align import path_heading
 from acousticdiffusion.runtime.config import LoopConfig
 from acousticdiffusion.runtime.continuity import TrackContinuity
+from acousticdiffusion.runtime.observer import TickObserver, TickView
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
 from acousticdiffusion.odas.observations import SslObs, SstObs
@@ -108,10 +109,12 @@ def field_estimate(window: WindowInputs) -> FieldEstimate:
 class RuntimeCore:
     """The loop: ``loop`` (TOML ``[runtime]``) sets replanning, track continuity and the sampling seed;
     ``windows`` / ``odas`` the window field and the ODAS time base; the recognizer's speech threshold
-    and ``beta`` turn recognitions into roles."""
+    and ``beta`` turn recognitions into roles; ``observer`` (optional, ``runtime/observer.py``) is told
+    of every input, its plans and the newest tick."""
 
     def __init__(self, planner: Planner, *, loop: LoopConfig, windows: WindowConfig, odas: OdasConfig,
-                 speech_threshold: float, beta: float) -> None:
+                 speech_threshold: float, beta: float, observer: TickObserver | None = None) -> None:
+        self.observer = observer
         self.loop = loop
         self.planner = planner
         self.min_replan_s = loop.min_replan_s if loop.replan_on_new_target else None
@@ -138,6 +141,28 @@ class RuntimeCore:
         return self.online.skipped_before_odom
 
     def push(self, obs: Input) -> list[Plan]:
+        if self.observer is None:
+            return self._consume(obs)
+        ticks = self.online.ticks_applied
+        plans = self._consume(obs)
+        self.observer.on_push(obs, plans, self._tick_view() if self.online.ticks_applied != ticks else None)
+        return plans
+
+    def _tick_view(self) -> TickView | None:
+        tick = self.online.last_tick
+        if tick is None or tick.pose is None:
+            return None
+        field = self.online.builder.field
+
+        def belief() -> F32:
+            field.render()
+            return np.array(field.view(), dtype=np.float32)
+
+        recs = {tid: (r.speech_logit, r.distress_prob) for tid, r in tick.recognitions.items()}
+        return TickView(tick.k, tick.t, tick.pose, self.online.builder.tracks, recs, tick.ssl, self.online.preferred_track,
+                        self.held, belief)
+
+    def _consume(self, obs: Input) -> list[Plan]:
         t0 = time.perf_counter()
         if isinstance(obs, SslObs):
             self.online.push_ssl(obs)

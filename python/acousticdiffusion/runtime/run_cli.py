@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: run until stopped)")
     parser.add_argument("--run-dir", type=Path, default=None, help="run log folder (default: <log_dir>/<date-time>)")
     parser.add_argument("--no-audio-log", action="store_true", help="do not record separated audio in the run log")
+    from acousticdiffusion.runtime.viz import options as viz
+
+    viz.add_arguments(parser, "the run log folder")
 
 
 class StartupInterrupted(BaseException):
@@ -65,17 +68,24 @@ def run(args: argparse.Namespace) -> int:
         from acousticdiffusion import _core
         from acousticdiffusion.runtime.config import RuntimeConfig
         from acousticdiffusion.runtime.service import RuntimeService
+        from acousticdiffusion.runtime.viz import options as viz
         from acousticdiffusion.tomlconfig import ConfigError
 
         signals.phase = "reading the config"
         try:
             cfg = RuntimeConfig.from_toml(args.config) if args.config else RuntimeConfig()
             signals.phase = "binding the ports and loading the models"
-            service = RuntimeService(cfg, run_dir=args.run_dir, record_audio=not args.no_audio_log)
+            sink = viz.make_sink(args)  # None (and no Foxglove import) without --foxglove / --mcap
+            service = RuntimeService(cfg, run_dir=args.run_dir, record_audio=not args.no_audio_log, observer=sink)
+            mcap = viz.mcap_path(args, service.runlog.folder if service.runlog is not None else None)
+            if sink is not None and mcap is not None:
+                sink.record(mcap)
         except (ConfigError, _core.OdasConfigError, _core.OdasBindError) as exc:
             log.error("%s", exc)
             return 2
         except (OSError, RuntimeError, ValueError) as exc:
+            if service is not None:  # e.g. --mcap that cannot be written: nothing may stay bound
+                service.close()
             log.error("cannot start the runtime: %s", exc)
             return 1
         signals.service = service

@@ -42,6 +42,7 @@ from acousticdiffusion.resources import resolve_model
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
+from acousticdiffusion.runtime.observer import TickObserver
 from acousticdiffusion.runtime.odometry import OdometryFeed, OdomSample
 from acousticdiffusion.runtime.publish import PathPublisher
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
@@ -84,8 +85,10 @@ def _arrival(item: Any, default: float) -> float:
 
 
 class RuntimeService:
-    def __init__(self, cfg: RuntimeConfig, run_dir: str | Path | None = None, record_audio: bool = True) -> None:
+    def __init__(self, cfg: RuntimeConfig, run_dir: str | Path | None = None, record_audio: bool = True,
+                 observer: TickObserver | None = None) -> None:
         self.cfg = cfg
+        self.observer = observer  # told of every input, plan and tick (the Foxglove view); closed with the service
         self.timebase = TimeBase(cfg.odas.hop_size, cfg.odas.sample_rate)
         self.latency = LatencyStats()
         self.plans: list[Plan] = []
@@ -122,7 +125,7 @@ class RuntimeService:
             self._streams = [s for s in USED_STREAMS if self.link.ports().get(s) is not None]
             log.info("loading the recognizer and the policy")
             self.stage = load_stage(cfg)
-            self.core = build_core(cfg, self.stage)
+            self.core = build_core(cfg, self.stage, observer=observer)
             self.worker = RecognitionWorker(self.stage)
             if run_dir is None and cfg.runtime.log_dir:
                 stamp = Path(cfg.runtime.log_dir) / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -399,7 +402,7 @@ class RuntimeService:
         """Stop every part that was started (also after a failed start); idempotent."""
         summary = self.latency_summary() if self.runlog is not None else None
         parts: list[Any] = []
-        for part in (self.worker, self.link, self.odometry, self.publisher):
+        for part in (self.worker, self.link, self.odometry, self.publisher, self.observer):
             if part is not None and all(part is not q for q in parts):
                 parts.append(part)
         for part in parts:

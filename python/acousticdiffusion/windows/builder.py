@@ -104,6 +104,11 @@ class WindowBuilder:
         return len(self._poses)
 
     @property
+    def tracks(self) -> tuple[TrackView, ...]:
+        """The accepted tracks of the newest applied tick, with their roles."""
+        return self._views
+
+    @property
     def tick_time(self) -> float | None:
         """ODAS time of the newest applied tick (None before the first)."""
         return self._t if self._k is not None else None

@@ -29,10 +29,12 @@ class OnlineWindows:
         self.builder = WindowBuilder(config, speech_threshold, beta)
         self.errors: list[str] = []
         self.ticks_applied = 0
+        self.last_tick: TickObs | None = None  # the newest applied tick
 
     def _apply(self, ticks: list[TickObs]) -> int:
         for t in ticks:
             self.builder.apply(t)
+            self.last_tick = t
         self.ticks_applied += len(ticks)
         return len(ticks)
 
