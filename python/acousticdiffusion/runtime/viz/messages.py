@@ -41,16 +41,22 @@ from acousticdiffusion.runtime.observer import TickView
 from acousticdiffusion.runtime.viz.topics import BASE_FRAME, ODOM_FRAME
 from acousticdiffusion.windows.layout import BEV_LOGODDS_SCALE, BEV_RESOLUTION
 
-PREFERRED = Color(r=0.1, g=0.95, b=0.2, a=1.0)
-ATTRACT = Color(r=0.6, g=0.9, b=0.5, a=0.9)
-NEUTRAL = Color(r=1.0, g=0.6, b=0.1, a=0.9)
-SSL_ACCEPTED = Color(r=0.3, g=0.6, b=1.0, a=0.8)
-SSL_REJECTED = Color(r=0.5, g=0.5, b=0.5, a=0.5)
-TRUTH = Color(r=1.0, g=0.1, b=1.0, a=1.0)
-CANDIDATE = Color(r=0.6, g=0.6, b=0.6, a=0.6)
-WHITE = Color(r=1.0, g=1.0, b=1.0, a=1.0)
+PREFERRED = (0.1, 0.95, 0.2, 1.0)
+ATTRACT = (0.6, 0.9, 0.5, 0.9)
+NEUTRAL = (1.0, 0.6, 0.1, 0.9)
+SSL_ACCEPTED = (0.3, 0.6, 1.0, 0.8)
+SSL_REJECTED = (0.5, 0.5, 0.5, 0.5)
+TRUTH = (1.0, 0.1, 1.0, 1.0)
+CANDIDATE = (0.6, 0.6, 0.6, 0.6)
+WHITE = (1.0, 1.0, 1.0, 1.0)
 
+RGBA = tuple[float, float, float, float]
 _LOG_LEVEL = {"info": LogLevel.Info, "warning": LogLevel.Warning, "error": LogLevel.Error}
+
+
+def color(rgba: RGBA) -> Color:
+    r, g, b, a = rgba
+    return Color(r=r, g=g, b=b, a=a)
 
 
 def ns(t: float) -> int:
@@ -93,26 +99,26 @@ def belief_grids(t: float, belief: np.ndarray) -> list[Grid]:
                  data=norm[i].tobytes()) for i in range(c)]
 
 
-def _arrow(bearing: float, length: float, color: Color, diameter: float = 0.06) -> ArrowPrimitive:
+def _arrow(bearing: float, length: float, rgba: RGBA, diameter: float = 0.06) -> ArrowPrimitive:
     head = min(0.3, 0.4 * length)
     return ArrowPrimitive(pose=yaw_pose(0.0, 0.0, bearing, 0.05), shaft_length=length - head, shaft_diameter=diameter,
-                          head_length=head, head_diameter=2.5 * diameter, color=color)
+                          head_length=head, head_diameter=2.5 * diameter, color=color(rgba))
 
 
-def _text(x: float, y: float, text: str, color: Color = WHITE) -> TextPrimitive:
-    return TextPrimitive(pose=yaw_pose(x, y, 0.0, 0.3), billboard=True, font_size=12.0, scale_invariant=True, color=color,
-                         text=text)
+def _text(x: float, y: float, text: str, rgba: RGBA = WHITE) -> TextPrimitive:
+    return TextPrimitive(pose=yaw_pose(x, y, 0.0, 0.3), billboard=True, font_size=12.0, scale_invariant=True,
+                         color=color(rgba), text=text)
 
 
 def tracks(tick: TickView) -> SceneUpdate:
     arrows, texts = [], []
     for tr in tick.tracks:
-        color = (PREFERRED if tr.track_id == tick.preferred_track else ATTRACT) if tr.attract else NEUTRAL
+        rgba = (PREFERRED if tr.track_id == tick.preferred_track else ATTRACT) if tr.attract else NEUTRAL
         length = 1.0 + max(0.0, min(1.0, tr.activity))
-        arrows.append(_arrow(tr.bearing, length, color, 0.1 if tr.track_id == tick.preferred_track else 0.06))
+        arrows.append(_arrow(tr.bearing, length, rgba, 0.1 if tr.track_id == tick.preferred_track else 0.06))
         rec = tick.recognitions.get(tr.track_id)
         label = f"#{tr.track_id} " + ("not recognized" if rec is None else f"speech {sigmoid(rec[0]):.2f} distress {rec[1]:.2f}")
-        texts.append(_text((length + 0.2) * math.cos(tr.bearing), (length + 0.2) * math.sin(tr.bearing), label, color))
+        texts.append(_text((length + 0.2) * math.cos(tr.bearing), (length + 0.2) * math.sin(tr.bearing), label, rgba))
     return SceneUpdate(entities=[SceneEntity(timestamp=stamp(tick.t), frame_id=BASE_FRAME, id="tracks", frame_locked=True,
                                              arrows=arrows, texts=texts)])
 
@@ -126,7 +132,7 @@ def ssl_potentials(tick: TickView, radius: float = 2.5) -> SceneUpdate:
             r = radius * math.cos(el)
             d = 0.05 + 0.3 * max(0.0, min(1.0, e))
             spheres.append(SpherePrimitive(pose=yaw_pose(r * math.cos(az), r * math.sin(az), 0.0, radius * math.sin(el)),
-                                           size=Vector3(x=d, y=d, z=d), color=SSL_ACCEPTED if ok else SSL_REJECTED))
+                                           size=Vector3(x=d, y=d, z=d), color=color(SSL_ACCEPTED if ok else SSL_REJECTED)))
     return SceneUpdate(entities=[SceneEntity(timestamp=stamp(tick.t), frame_id=BASE_FRAME, id="ssl", frame_locked=True,
                                              spheres=spheres)])
 
@@ -160,7 +166,7 @@ def driven(t: float, poses: Sequence[tuple[float, float, float]]) -> PosesInFram
 def candidates(t: float, pose: tuple[float, float, float], paths: Iterable[np.ndarray]) -> SceneUpdate:
     """Candidate paths (robot frame at ``pose``) as grey line strips in odom."""
     lines = [LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.03,
-                           points=[Point3(x=x, y=y, z=0.02) for x, y in to_odom(pose, p).tolist()], color=CANDIDATE)
+                           points=[Point3(x=x, y=y, z=0.02) for x, y in to_odom(pose, p).tolist()], color=color(CANDIDATE))
              for p in paths]
     return SceneUpdate(entities=[SceneEntity(timestamp=stamp(t), frame_id=ODOM_FRAME, id="candidates", lines=lines)])
 

@@ -1,4 +1,4 @@
-"""The short run log shared by the Foxglove / MCAP tests (``viz_helpers.make_short_run``)."""
+"""The short run log shared by the observer and Foxglove / MCAP tests (``viz_helpers.make_short_run``)."""
 
 from __future__ import annotations
 
