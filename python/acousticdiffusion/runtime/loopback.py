@@ -27,6 +27,7 @@ from acousticdiffusion.runtime.config import (
     PublishConfig,
     RuntimeConfig,
 )
+from acousticdiffusion.runtime.observer import TickObserver
 from acousticdiffusion.runtime.service import RuntimeService
 
 
@@ -67,13 +68,15 @@ class LoopbackResult:
 
 
 def run_loopback(cfg: RuntimeConfig, captures: Sequence[tuple[str | Path, EmulatorSettings]], run_dir: str | Path | None = None,
-                 odom_hz: float = 50.0, odom_gap: tuple[float, float] | None = None, settle_s: float = 0.3) -> LoopbackResult:
+                 odom_hz: float = 50.0, odom_gap: tuple[float, float] | None = None, settle_s: float = 0.3,
+                 observer: TickObserver | None = None) -> LoopbackResult:
     """Stream each capture in turn (a new ``odaslive`` run each: timestamps start again) with its
-    settings (ports are filled in); ``odom_gap`` = (start, end) seconds from the session start."""
+    settings (ports are filled in); ``odom_gap`` = (start, end) seconds from the session start;
+    ``observer`` watches the core (the Foxglove sink of ``bench runtime --foxglove``)."""
     rx = _Receiver()
     cfg = dataclasses.replace(cfg, odometry=OdometryConfig(port=0), publish=PublishConfig(port=rx.port),
                               odas_listener=ListenerSettings(ssl_port=0, sst_port=0, separated_port=0, postfiltered_port=-1))
-    svc = RuntimeService(cfg, run_dir=run_dir)
+    svc = RuntimeService(cfg, run_dir=run_dir, observer=observer)
     ports = svc.ports()
     summary: dict[str, Any] = {}
     loop = threading.Thread(target=lambda: summary.update(svc.run()), name="runtime", daemon=True)

@@ -200,6 +200,8 @@ class RuntimeService:
             self.latency.add("tick", ms)
             if any(not p.hold for p in plans):
                 self.latency.add("replan", ms)
+            else:
+                self.latency.add("tick_between_plans", ms)
 
     def _on_event(self, ev: Any, wall: float) -> None:
         if isinstance(ev, SslObs):

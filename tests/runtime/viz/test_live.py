@@ -63,7 +63,7 @@ def test_a_websocket_client_receives_grids_and_paths_during_a_replay(short_run: 
     assert received.get(1) and received.get(2) and received.get(3), {k: len(v) for k, v in received.items()}
     grid_cls = decoder(T.SCHEMAS[T.BELIEF["attract"]], base64.b64decode(subs[1]["schema"]))
     grid = grid_cls.FromString(received[1][-1][1])
-    assert grid.column_count == 64 and len(grid.data) == 64 * 64 * 4 and grid.frame_id == T.BASE_FRAME
+    assert grid.column_count == 64 and len(grid.data) == 64 * 64 and grid.frame_id == T.BASE_FRAME
     path_cls = decoder(T.SCHEMAS[T.PATH], base64.b64decode(subs[2]["schema"]))
     plans = read_plans(short_run.folder)
     stamps = {round(p["t"] * 1e9) for p in plans}

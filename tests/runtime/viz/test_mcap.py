@@ -93,10 +93,10 @@ def test_export_mcap_of_a_run_log_matches_it(short_run: ShortRun, tmp_path: Path
     msgs = check_against_run_log(out, short_run, classes)
     _, _, meta = read_mcap(out)
     assert meta["acousticdiffusion"]["source"] == "export-mcap"
-    # the grid is the belief the policy saw: float32 cells in [-1, 0], its maximum cell exactly 0
+    # the grid is the belief the policy saw, 0..255 for -1..0: its most believed cell 255
     grid = classes[T.BELIEF["attract"]].FromString(msgs[T.BELIEF["attract"]][-1][1])
-    cells = np.frombuffer(grid.data, dtype="<f4").reshape(-1, grid.column_count)
-    assert cells.shape == (64, 64) and cells.max() == 0.0 and cells.min() >= -1.0 and grid.frame_id == T.BASE_FRAME
+    cells = np.frombuffer(grid.data, dtype=np.uint8).reshape(-1, grid.column_count)
+    assert cells.shape == (64, 64) and cells.max() == 255 and cells.min() < 255 and grid.frame_id == T.BASE_FRAME
     # the path of the last plan, in odom: its first point is near where the robot stood (standing still: the origin)
     plans = read_plans(short_run.folder)
     paths = classes[T.PATH]

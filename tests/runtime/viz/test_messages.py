@@ -37,12 +37,12 @@ def test_belief_grids_are_the_policy_normalisation_in_base_link() -> None:
                        np.linspace(0, -60, 64 * 64, dtype=np.float32).reshape(64, 64)])
     belief[1, 3, 7] = 10.0  # the most believed cell: row 3 (y), column 7 (x)
     grids = [decoded(g) for g in m.belief_grids(1.25, belief)]
-    cells = [np.frombuffer(g.data, dtype="<f4").reshape(64, g.column_count) for g in grids]
+    cells = [np.frombuffer(g.data, dtype=np.uint8).reshape(64, g.column_count) for g in grids]
     assert [g.frame_id for g in grids] == ["base_link"] * 3 and grids[0].timestamp.nanos == 250_000_000
-    assert grids[0].pose.position.x == -8.0 and grids[0].cell_size.x == 0.25 and grids[0].row_stride == 256
-    assert (cells[0] == 0.0).all()  # a flat channel: every cell is the most believed
-    assert cells[1][3, 7] == 0.0 and cells[1][0, 0] == -0.5 and cells[1].min() == -0.5
-    assert cells[2][0, 0] == 0.0 and cells[2].min() == -1.0 and 0 > cells[2][0, 10] > -1
+    assert grids[0].pose.position.x == -8.0 and grids[0].cell_size.x == 0.25 and grids[0].row_stride == 64
+    assert (cells[0] == 255).all()  # a flat channel: every cell is the most believed
+    assert cells[1][3, 7] == 255 and cells[1][0, 0] == 128 and cells[1].min() == 128  # 10 log-odds below: -0.5
+    assert cells[2][0, 0] == 255 and cells[2].min() == 0 and 0 < cells[2][0, 10] < 255
 
 
 def test_tracks_are_coloured_by_role() -> None:

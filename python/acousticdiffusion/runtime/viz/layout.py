@@ -32,7 +32,7 @@ def build_layout() -> dict[str, Any]:
     import foxglove.layouts as fl
 
     grid = {name: fl.BaseRendererGridTopicSettings(visible=name == "attract", color_mode="colormap", color_map="turbo",
-                                                   color_field="belief", min_value=-1.0, max_value=0.0, frame_locked=True)
+                                                   color_field="belief", min_value=0.0, max_value=255.0, frame_locked=True)
             for name in T.BELIEF_CHANNELS}
     three_d = fl.ThreeDeeConfig(
         follow_tf=T.BASE_FRAME, fixed_frame=T.ODOM_FRAME, follow_mode="follow-position",

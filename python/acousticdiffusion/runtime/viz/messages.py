@@ -86,17 +86,19 @@ def transform(t: float, pose: tuple[float, float, float]) -> FrameTransform:
 
 
 def belief_grids(t: float, belief: np.ndarray) -> list[Grid]:
-    """One float32 Grid per field channel, robot-centred in base_link: the policy's normalisation
-    ``clip((L - max L) / 20, -1, 0)`` (0 = the most believed cell, -1 = 20 log-odds below it or less).
-    Row 0 is the lowest y, column 0 the lowest x (the BEV's own order)."""
+    """One uint8 Grid per field channel, robot-centred in base_link: the policy's normalisation
+    ``clip((L - max L) / 20, -1, 0)`` mapped to 0..255 (255 = the most believed cell, 0 = 20 log-odds
+    below it or less; 1/255 steps, a quarter of float32's bytes on the tick). Row 0 is the lowest y,
+    column 0 the lowest x (the BEV's own order)."""
     c, h, w = belief.shape
     top = belief.reshape(c, -1).max(axis=1)[:, None, None]
-    norm = np.clip((belief - top) / BEV_LOGODDS_SCALE, -1.0, 0.0).astype("<f4")
+    norm = np.clip((belief - top) / BEV_LOGODDS_SCALE, -1.0, 0.0)
+    cells = np.rint((norm + 1.0) * 255.0).astype(np.uint8)
     origin = yaw_pose(-w * BEV_RESOLUTION / 2, -h * BEV_RESOLUTION / 2, 0.0)
-    field = [PackedElementField(name="belief", offset=0, type=PackedElementFieldNumericType.Float32)]
+    field = [PackedElementField(name="belief", offset=0, type=PackedElementFieldNumericType.Uint8)]
     return [Grid(timestamp=stamp(t), frame_id=BASE_FRAME, pose=origin, column_count=w,
-                 cell_size=Vector2(x=BEV_RESOLUTION, y=BEV_RESOLUTION), row_stride=4 * w, cell_stride=4, fields=field,
-                 data=norm[i].tobytes()) for i in range(c)]
+                 cell_size=Vector2(x=BEV_RESOLUTION, y=BEV_RESOLUTION), row_stride=w, cell_stride=1, fields=field,
+                 data=cells[i].tobytes()) for i in range(c)]
 
 
 def _arrow(bearing: float, length: float, rgba: RGBA, diameter: float = 0.06) -> ArrowPrimitive:

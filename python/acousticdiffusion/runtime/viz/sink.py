@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.channels import (
     FrameTransformChannel,
     GridChannel,
@@ -111,7 +112,9 @@ class FoxgloveSink:
         if path.exists():
             raise FileExistsError(f"--mcap {path}: the file exists (a recording is never overwritten)")
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.writer = foxglove.open_mcap(path, context=self.context)
+        # LZ4 in 256 KiB chunks: a chunk is compressed on the tick that fills it, so keep that short
+        options = MCAPWriteOptions(compression=MCAPCompression.Lz4, chunk_size=256 * 1024)
+        self.writer = foxglove.open_mcap(path, context=self.context, writer_options=options)
         self.mcap_path = path
         if metadata:
             self.writer.write_metadata("acousticdiffusion", metadata)
