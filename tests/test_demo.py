@@ -11,7 +11,7 @@ from synth_helpers import needs_espeak
 
 @needs_espeak
 def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    assert cli.main(["demo", "--out", str(tmp_path), "--duration", "10"]) == 0
+    assert cli.main(["demo", "--out", str(tmp_path), "--duration", "10", "--foxglove", "0", "--foxglove-wait", "0"]) == 0
     assert "replay identical: True" in capsys.readouterr().out
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["plans"] >= 10 and m["duration_s"] >= 9.9
@@ -23,4 +23,13 @@ def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> N
     png = (tmp_path / "demo.png").read_bytes()
     assert png[:4] == b"\x89PNG" and len(png) > 20_000
     report = (tmp_path / "report.md").read_text()
-    assert "demo.png" in report and "| tick |" in report
+    assert "demo.png" in report and "| tick |" in report and "run.mcap" in report
+    # --foxglove: the runtime served the live view; the replay was recorded as MCAP, with the truth
+    assert "Foxglove: open a Foxglove WebSocket connection to ws://127.0.0.1:" in (tmp_path / "runtime.log").read_text()
+    from mcap.reader import make_reader
+
+    with (tmp_path / "run.mcap").open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert m["mcap"] == str(tmp_path / "run.mcap") and counts["/plan/path"] == m["plans"] + m["holds"]
+    assert counts["/truth"] > 50 and counts["/belief/attract"] == counts["/tf"] > 90

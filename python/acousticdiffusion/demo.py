@@ -6,12 +6,16 @@ odas-emulate --simulate SEED`` (a simulated scene whose ODAS output is streamed 
 ``odaslive``, and a simulated robot that follows the published paths and sends odometry). When the
 scene ends the runtime is stopped, its run log is replayed offline (which must reproduce every path
 bit for bit and gives the last belief), and the report is written: ``report.md``, ``demo.png``
-(belief and driven path, bearing error and distance over time), ``metrics.json``.
+(belief and driven path, bearing error and distance over time), ``metrics.json`` and, with the viz
+extra installed, ``run.mcap`` (the replay recorded for Foxglove, with the caller's true bearing).
+``--foxglove [PORT]``: the runtime serves the live Foxglove view while the scene runs (the address
+is printed; the scene starts ``--foxglove-wait`` seconds later, time to connect).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import logging
 import math
@@ -40,6 +44,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--competing", action="store_true", help="add a competing calm speaker")
     parser.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
     parser.add_argument("--policy", default="policy", help="exported policy folder or shipped model name (default: the shipped `policy`)")
+    from acousticdiffusion.runtime.viz.options import DEFAULT_PORT, port_number
+
+    parser.add_argument("--foxglove", nargs="?", const=DEFAULT_PORT, default=None, type=port_number, metavar="PORT",
+                        help=f"live Foxglove view from the runtime on --foxglove-host:PORT (default port {DEFAULT_PORT}; 0: a free one)")
+    parser.add_argument("--foxglove-host", default="127.0.0.1", help="address the Foxglove server binds (default 127.0.0.1)")
+    parser.add_argument("--foxglove-wait", type=float, default=10.0,
+                        help="with --foxglove: seconds between the address being shown and the scene starting (default 10)")
 
 
 def free_ports(n: int, kind: int = socket.SOCK_STREAM) -> list[int]:
@@ -88,9 +99,15 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
     run_dir = fresh_run_dir(out)
     env = dict(os.environ)
     rt_log = (out / "runtime.log").open("w")
-    runtime = subprocess.Popen(_cmd("run", "--config", str(cfg_path), "--run-dir", str(run_dir)), stdout=rt_log,
+    foxglove = [] if args.foxglove is None else ["--foxglove", str(args.foxglove), "--foxglove-host", args.foxglove_host]
+    runtime = subprocess.Popen(_cmd("run", "--config", str(cfg_path), "--run-dir", str(run_dir), *foxglove), stdout=rt_log,
                                stderr=subprocess.STDOUT, env=env)
     try:
+        if args.foxglove is not None:
+            address = foxglove_address(out / "runtime.log", runtime)
+            log.info("Foxglove live view at %s (open a Foxglove WebSocket connection; layout: %s); the scene starts in "
+                     "%.0f s", address, Path(__file__).parent / "runtime" / "viz" / "layout.json", args.foxglove_wait)
+            time.sleep(args.foxglove_wait)
         emu = subprocess.run(_cmd("odas-emulate", "--simulate", str(args.seed), "--caller", args.caller,
                                   *(["--competing"] if args.competing else []), "--duration", str(args.duration),
                                   "--ssl-port", str(tcp[0]), "--sst-port", str(tcp[1]), "--separated-port", str(tcp[2]),
@@ -112,6 +129,35 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
     return report(out, run_dir)
 
 
+def foxglove_address(runtime_log: Path, runtime: subprocess.Popen, timeout_s: float = 120.0) -> str:  # type: ignore[type-arg]
+    """The ws:// address the runtime's Foxglove server logged (it binds before the models load)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for line in runtime_log.read_text().splitlines():
+            if "Foxglove: open a Foxglove WebSocket connection to " in line:
+                return line.split(" connection to ", 1)[1].split(" ", 1)[0]
+        if runtime.poll() is not None:
+            break
+        time.sleep(0.1)
+    raise RuntimeError(f"the runtime did not start its Foxglove server; see {runtime_log}")
+
+
+def caller_bearing(truth: dict[str, Any]) -> Any:
+    """t -> the simulated caller's bearing in the robot frame at the robot's pose then (None before
+    the first pose or without a caller), for the MCAP's truth channel."""
+    callers = [s for s in truth["scene"]["sources"] if s["role"] == "caller"]
+    poses = np.asarray(truth["poses"], dtype=np.float64).reshape(-1, 4)
+    if not callers or not len(poses):
+        return None
+    cx, cy = callers[0]["x"], callers[0]["y"]
+
+    def bearing(t: float) -> float | None:
+        i = int(np.searchsorted(poses[:, 0], t + 1e-9)) - 1
+        return None if i < 0 else _bearing_to(poses[i, 1:].tolist(), cx, cy)
+
+    return bearing
+
+
 def _bearing_to(pose: list[float], x: float, y: float) -> float:
     return wrap(math.atan2(y - pose[1], x - pose[0]) - pose[2])
 
@@ -122,7 +168,15 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
 
     truth = json.loads((out / "truth.json").read_text())
     latency = json.loads((run_dir / "latency.json").read_text())
-    rep = replay_run_log(run_dir, out / "replay")
+    mcap = None
+    if all(importlib.util.find_spec(m) is not None for m in ("foxglove", "mcap")):  # the viz extra: record for Foxglove
+        from acousticdiffusion.runtime.viz.export_cli import export_run_log
+
+        rep = export_run_log(run_dir, out / "run.mcap", truth=caller_bearing(truth), force=True, replay_out=out / "replay")
+        mcap = rep.pop("mcap")
+    else:
+        log.warning("no run.mcap: foxglove-sdk is not installed (pip install 'acousticdiffusion[viz]')")
+        rep = replay_run_log(run_dir, out / "replay")
     callers = [s for s in truth["scene"]["sources"] if s["role"] == "caller"]
     plans = read_plans(run_dir)
     poses = np.asarray(truth["poses"], dtype=np.float64)  # (t, x, y, yaw)
@@ -143,7 +197,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
         "within_30deg": float(np.mean(errs <= 30.0)) if errs.size else None,
         "start_distance_m": float(dist[0]) if callers else None, "final_distance_m": float(dist[-1]) if callers else None,
         "min_distance_m": float(dist.min()) if callers else None, "distance_driven_m": truth["distance_m"],
-        "blocked_hops": truth["blocked_hops"], "latency": latency, "replay": rep,
+        "blocked_hops": truth["blocked_hops"], "latency": latency, "replay": rep, "mcap": mcap,
     }
     png = plot_demo(out / "demo.png", truth, plans, rows, dist, poses)
     atomic.write_json(out / "metrics.json", metrics)
@@ -239,6 +293,7 @@ Runtime (`acousticdiffusion run`) and emulated ODAS with a simulated robot
 | distance to caller: start / final / min | {fmt(m['start_distance_m'], '.2f')} / {fmt(m['final_distance_m'], '.2f')} / {fmt(m['min_distance_m'], '.2f')} m |
 | distance driven / hops blocked by an obstacle (8 ms each) | {m['distance_driven_m']:.2f} m / {m['blocked_hops']} |
 | offline replay of the run log | {m['replay']['plans']} plans, identical: {m['replay']['identical']} |
+| Foxglove recording (MCAP of the replay, with the caller's true bearing) | {Path(m['mcap']).name if m['mcap'] else 'none (no viz extra)'} |
 
 ## Latency (runtime process, ms)
 

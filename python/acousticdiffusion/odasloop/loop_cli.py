@@ -40,6 +40,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--kill-odas-at", type=float, default=0.0, metavar="S",
                         help="kill odaslive once at loop time S (to see a crash survived and counted)")
     parser.add_argument("--skip-done", action="store_true", help="skip trials whose trial.json exists (resume --all)")
+    parser.add_argument("--foxglove", nargs="?", const=8765, default=None, type=int, metavar="PORT",
+                        help="the runtime serves a live Foxglove view on --foxglove-host:PORT (default 8765; trials run one "
+                             "after the other, each its own server)")
+    parser.add_argument("--foxglove-host", default="127.0.0.1", help="address the Foxglove server binds (default 127.0.0.1)")
+    parser.add_argument("--mcap", action="store_true", help="the runtime records each trial as MCAP: <trial>/run/run.mcap")
+
+
+def runtime_args(args: argparse.Namespace) -> tuple[str, ...]:
+    """The runtime's Foxglove / MCAP options (``acousticdiffusion run --foxglove PORT --mcap``)."""
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        raise ValueError(f"--foxglove {args.foxglove}: expected a TCP port 0-65535 (0: a free one)")
+    out: tuple[str, ...] = ()
+    if args.foxglove is not None:
+        out += ("--foxglove", str(args.foxglove), "--foxglove-host", args.foxglove_host)
+    return out + (("--mcap",) if args.mcap else ())
 
 
 def write_table(root: Path) -> Path:
@@ -72,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         log.error("give --scene NAME (shipped: %s) or --all", ", ".join(shipped_scenes()))
         return 2
     try:
+        extra = runtime_args(args)
         binary = find_odaslive()
         scenes = [resolve_scene(n) for n in names]
     except (OdasliveMissing, ConfigError, ValueError) as exc:
@@ -86,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                 if args.skip_done and (folder / "trial.json").is_file():
                     continue
                 settings = TrialSettings(controller=ctl, pace=args.pace, seed=seed, duration_s=args.duration,
-                                         policy=args.policy, kill_odas_at_s=args.kill_odas_at)
+                                         policy=args.policy, kill_odas_at_s=args.kill_odas_at, runtime_args=extra)
                 t0 = time.monotonic()
                 try:
                     res = run_trial(scene, settings, folder, binary)

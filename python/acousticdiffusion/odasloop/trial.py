@@ -70,6 +70,8 @@ class TrialSettings:
     answer_timeout_s: float = 20.0
     runtime_start_timeout_s: float = 240.0
     record: bool = True
+    runtime_args: tuple[str, ...] = ()
+    """More arguments for the runtime's ``acousticdiffusion run`` (e.g. ``--foxglove 8765 --mcap``)."""
     geometry: ArrayGeometry = ArrayGeometry()
     extrinsic: OdasConfig = OdasConfig()
 
@@ -105,12 +107,13 @@ class RuntimeProcess:
     and the ports it got are read from its ``listening:`` log line, so concurrent loops never race for
     a port. Odometry is sent to it at 50 Hz."""
 
-    def __init__(self, out: Path, policy: str, seed: int, path_port: int, pose: Any, timeout: float) -> None:
+    def __init__(self, out: Path, policy: str, seed: int, path_port: int, pose: Any, timeout: float,
+                 extra_args: tuple[str, ...] = ()) -> None:
         cfg = atomic.write_text(out / "robot.toml", runtime_config_text(0, 0, 0, 0, path_port, policy, seed))
         self.log = out / "runtime.log"
         self._fh = self.log.open("wb")
         self.proc = subprocess.Popen([sys.executable, "-m", "acousticdiffusion.cli", "run", "--config", str(cfg),
-                                      "--run-dir", str(out / "run")], stdout=self._fh, stderr=subprocess.STDOUT,
+                                      "--run-dir", str(out / "run"), *extra_args], stdout=self._fh, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL)
         deadline = time.monotonic() + timeout
         while (ports := listening_ports(self.log.read_text(errors="replace"))) is None:
@@ -235,7 +238,7 @@ def run_trial(scene: LoopScene, settings: TrialSettings, out: Path, binary: Path
     if settings.controller == "runtime":
         controller = PathController()
         runtime = RuntimeProcess(out, settings.policy, settings.seed, controller.port, lambda: robot.pose,
-                                 settings.runtime_start_timeout_s)
+                                 settings.runtime_start_timeout_s, settings.runtime_args)
         forward: dict[str, int | None] = dict(runtime.ports)
     else:
         forward = {"ssl": None, "sst": None, "separated": None}

@@ -75,7 +75,11 @@ def run(args: argparse.Namespace) -> int:
         try:
             cfg = RuntimeConfig.from_toml(args.config) if args.config else RuntimeConfig()
             signals.phase = "binding the ports and loading the models"
-            sink = viz.make_sink(args)  # None (and no Foxglove import) without --foxglove / --mcap
+            try:
+                sink = viz.make_sink(args)  # None (and no Foxglove import) without --foxglove / --mcap
+            except ValueError as exc:  # a Foxglove port that cannot be bound, or no viz extra
+                log.error("%s", exc)
+                return 2
             service = RuntimeService(cfg, run_dir=args.run_dir, record_audio=not args.no_audio_log, observer=sink)
             mcap = viz.mcap_path(args, service.runlog.folder if service.runlog is not None else None)
             if sink is not None and mcap is not None:

@@ -30,9 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def export_run_log(run_dir: Path, out: Path, truth: Callable[[float], float | None] | None = None,
-                   force: bool = False) -> dict[str, Any]:
+                   force: bool = False, replay_out: Path | None = None) -> dict[str, Any]:
     """Replay ``run_dir`` into the MCAP file ``out``; ``truth``: t -> the caller's true bearing
-    (robot frame) where known (the demo's simulated scene). Returns the replay's summary."""
+    (robot frame) where known (the demo's simulated scene); ``replay_out``: keep the replay's own
+    outputs (plans, last belief) there. Returns the replay's summary."""
     from acousticdiffusion.runtime.replay_cli import replay_run_log
     from acousticdiffusion.runtime.runlog import is_run_log, read_plans
     from acousticdiffusion.runtime.viz.options import require_viz
@@ -53,7 +54,7 @@ def export_run_log(run_dir: Path, out: Path, truth: Callable[[float], float | No
         sink.record(partial, {"source": "export-mcap", "run_log": str(run_dir), "started": str(meta.get("started", "")),
                               "policy": str(meta.get("policy", "")), "format": str(meta.get("format", ""))})
         with tempfile.TemporaryDirectory() as tmp:
-            summary = replay_run_log(run_dir, Path(tmp), observer=sink)
+            summary = replay_run_log(run_dir, replay_out or Path(tmp), observer=sink)
         if not summary["identical"]:
             sink.writer.write_metadata("warning", {"replay": "the replayed plans differ from the recorded ones: "
                                                              f"first mismatch at plan {summary['first_mismatch']}"})

@@ -65,13 +65,17 @@ def require_viz() -> None:
 
 def make_sink(args: argparse.Namespace, truth: Callable[[float], float | None] | None = None) -> FoxgloveSink | None:
     """The sink for ``--foxglove`` (its server started) or ``--mcap`` (record it with ``sink.record``);
-    None (and nothing imported) when neither was given."""
+    None (and nothing imported) when neither was given. A port that cannot be served or a missing
+    viz extra: ``ValueError`` naming the option."""
     if not wanted(args):
         return None
     require_viz()
     from acousticdiffusion.runtime.viz.sink import FoxgloveSink
 
-    return FoxgloveSink(port=args.foxglove, host=args.foxglove_host, truth=truth)
+    try:
+        return FoxgloveSink(port=args.foxglove, host=args.foxglove_host, truth=truth)
+    except RuntimeError as exc:  # the SDK's FoxgloveError, e.g. the port is in use
+        raise ValueError(f"--foxglove {args.foxglove} on {args.foxglove_host}: cannot serve ({exc})") from None
 
 
 def forward(args: argparse.Namespace, mcap_default: Path | None = None) -> list[str]:
