@@ -126,7 +126,8 @@ def test_wheel_ships_models_and_configs_but_no_training_artefacts(wheel: Path) -
     for needed in ("acousticdiffusion/models/policy/denoiser.onnx", "acousticdiffusion/models/policy/policy.json",
                    "acousticdiffusion/models/policy-eps/encoder.onnx",
                    "acousticdiffusion/models/recognizer/embedded/meta.json",
-                   "acousticdiffusion/configs/robot.toml", "acousticdiffusion/configs/synth.toml"):
+                   "acousticdiffusion/configs/robot.toml", "acousticdiffusion/configs/synth.toml",
+                   "acousticdiffusion/runtime/viz/layout.json"):
         assert needed in names, needed
     data = [n for n in names if "/models/" in n]
     assert all(n.endswith((".onnx", ".safetensors", ".json", "LICENSE", "README.md")) for n in data), data
@@ -161,7 +162,11 @@ def test_fresh_venv_without_torch_replays_a_capture_and_runs_from_any_directory(
     cfg = _cli(py, ["config", "robot", "--out", "copy.toml"], work, audit)
     assert cfg.returncode == 0 and (work / "copy.toml").read_text() == (pkg / "configs" / "robot.toml").read_text()
 
-    _assert_torch_free(audit, runs=3)
+    # the Foxglove view is the viz extra: without it, --foxglove is a clear refusal, not a crash
+    fox = _cli(py, ["run", "--config", "robot.toml", "--duration", "1", "--foxglove", "0"], work, audit)
+    assert fox.returncode == 2 and "pip install 'acousticdiffusion[viz]'" in fox.stderr, fox.stderr[-2000:]
+
+    _assert_torch_free(audit, runs=4)
     assert _snapshot(pkg) == before, "something was written inside the installed package"
 
 

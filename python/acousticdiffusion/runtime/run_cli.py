@@ -81,9 +81,10 @@ def run(args: argparse.Namespace) -> int:
                 log.error("%s", exc)
                 return 2
             service = RuntimeService(cfg, run_dir=args.run_dir, record_audio=not args.no_audio_log, observer=sink)
-            mcap = viz.mcap_path(args, service.runlog.folder if service.runlog is not None else None)
+            folder = service.runlog.folder if service.runlog is not None else None
+            mcap = viz.mcap_path(args, folder)
             if sink is not None and mcap is not None:
-                sink.record(mcap)
+                sink.record(mcap, {"source": "acousticdiffusion run", "run_log": str(folder or "")})
         except (ConfigError, _core.OdasConfigError, _core.OdasBindError) as exc:
             log.error("%s", exc)
             return 2
