@@ -27,7 +27,8 @@ def test_bench_runtime_prints_stages_memory_goals_and_the_foxglove_comparison() 
     assert isinstance(r["meets_goals"], bool)
     # the Foxglove session: the same ticks, a client that received messages, an MCAP, and the comparison
     assert r["foxglove_ticks"] > 100 and r["foxglove_client"] and r["foxglove_client_messages"] > r["foxglove_ticks"]
-    assert r["foxglove_mcap_mb"] > 0 and r["foxglove_sink_per_tick_cpu_mean_ms"] > 0
+    assert r["foxglove_mcap_mb"] > 0 and r["foxglove_sink_per_tick_cpu_mean_ms"] > 0 and r["foxglove_dropped"] == 0
+    assert r["foxglove_worker_per_tick_cpu_mean_ms"] > 0
     assert r["foxglove_p95_increase_ms"] == pytest.approx(r["foxglove_tick_p95_ms"] - r["tick_p95_ms"])
     assert r["foxglove_p95_ratio"] == pytest.approx(r["foxglove_tick_p95_ms"] / r["tick_p95_ms"])
     assert r["foxglove_within_2ms"] == (r["foxglove_p95_increase_ms"] <= 2.0)

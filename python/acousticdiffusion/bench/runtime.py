@@ -116,6 +116,7 @@ def _foxglove(cfg: Any, folder: Path, repeat: int, base_p95: float) -> dict[str,
         mcap_mb = mcap.stat().st_size / 2**20
     tick, between, replan = st["tick"], st.get("tick_between_plans", {}), st.get("replan", {})
     own = timed.stats.summary()
+    work = sink.work.summary().get("cpu", {})
     return {"foxglove_tick_mean_ms": tick["mean_ms"], "foxglove_tick_p95_ms": tick["p95_ms"],
             "foxglove_tick_max_ms": tick["max_ms"], "foxglove_ticks": tick["count"],
             "foxglove_tick_between_plans_p95_ms": between.get("p95_ms"), "foxglove_replan_p95_ms": replan.get("p95_ms"),
@@ -125,6 +126,8 @@ def _foxglove(cfg: Any, folder: Path, repeat: int, base_p95: float) -> dict[str,
             "foxglove_sink_per_tick_max_ms": own["wall"]["max_ms"],
             "foxglove_sink_per_tick_cpu_mean_ms": own["cpu"]["mean_ms"],
             "foxglove_sink_per_tick_cpu_p95_ms": own["cpu"]["p95_ms"],
+            "foxglove_worker_per_tick_cpu_mean_ms": work.get("mean_ms"), "foxglove_worker_per_tick_cpu_p95_ms": work.get("p95_ms"),
+            "foxglove_dropped": sink.dropped,
             "foxglove_client": client is not None, "foxglove_client_messages": client.messages if client else 0,
             "foxglove_mcap_mb": mcap_mb}
 

@@ -9,14 +9,18 @@ per-stage latency; holds, resumptions and ODAS restarts go to the log channel. E
 time. Candidate paths: when a ``Plan`` carries ``candidates`` (a sequence of (K, 2) robot-frame
 paths; the driving issue adds them), they are drawn on ``/plan/candidates``.
 
-Nothing a message does may cost the robot a plan: an error while logging is reported (rate-limited)
-and the run goes on.
+The loop thread only renders the tick's belief (a copy of the field's view) and queues it with the
+input and its plans; a worker thread of the sink builds and logs the messages (``threaded=False``
+does it inline). The queue holds ``queue_size`` pushes; when the worker falls that far behind, new
+ones are dropped and counted (``dropped``), never waited for. Nothing a message does may cost the
+robot a plan: an error while logging is reported (rate-limited) and the run goes on.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import queue
 import threading
 import time
 from collections import deque
@@ -35,6 +39,7 @@ from foxglove.channels import (
 )
 
 from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
+from acousticdiffusion.runtime.latency import LatencyStats
 from acousticdiffusion.runtime.observer import TickView
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
 from acousticdiffusion.runtime.viz import messages as m
@@ -63,10 +68,12 @@ class _Subscriptions:
 
 class FoxgloveSink:
     """``port``: serve live on ``host:port`` (0: a free port; None: no server); ``truth``: t -> the
-    caller's true bearing in the robot frame (None where unknown)."""
+    caller's true bearing in the robot frame (None where unknown); ``threaded``: build and log the
+    messages on the sink's own thread (default) instead of the caller's."""
 
     def __init__(self, *, port: int | None = None, host: str = "127.0.0.1", truth: BearingFn | None = None,
-                 name: str = "acousticdiffusion", flush_every_s: float = 5.0) -> None:
+                 name: str = "acousticdiffusion", flush_every_s: float = 5.0, threaded: bool = True,
+                 queue_size: int = 256) -> None:
         self.context = foxglove.Context()
         ctx = self.context
         self.tf = FrameTransformChannel(T.TF, context=ctx)
@@ -93,6 +100,14 @@ class FoxgloveSink:
         self._poses: deque[tuple[float, float, float]] = deque(maxlen=T.DRIVEN_KEEP)
         self._flushed_t = 0.0
         self._held = False
+        self.dropped = 0
+        self.work = LatencyStats()  # the worker's CPU time per tick (bench runtime --foxglove)
+        self._queue: queue.Queue[Any] | None = None
+        self._worker: threading.Thread | None = None
+        if threaded:
+            self._queue = queue.Queue(maxsize=queue_size)
+            self._worker = threading.Thread(target=self._drain, name="foxglove-sink", daemon=True)
+            self._worker.start()
         if port is not None:
             self.server = foxglove.start_server(name=name, host=host, port=port, context=ctx,
                                                 server_listener=self.subscriptions)  # type: ignore[arg-type]
@@ -134,9 +149,29 @@ class FoxgloveSink:
 
     # ---- the observer -------------------------------------------------------------------------------
     def on_push(self, obs: Input, plans: list[Plan], tick: TickView | None) -> None:
+        if tick is None and not plans and not isinstance(obs, (TrackReset, Health)):
+            return  # nothing to show (most SSL / SST / odometry inputs do not close a tick)
+        belief = tick.belief() if tick is not None else None  # now: the field moves on with the next input
+        if self._queue is None:
+            self._handle(obs, plans, tick, belief)
+            return
+        try:
+            self._queue.put_nowait((obs, plans, tick, belief))
+        except queue.Full:
+            self.dropped += 1
+            self.bad.report("foxglove queue", "Foxglove sink: %d pushes dropped so far (the view falls behind the "
+                            "runtime; the runtime is not slowed)", self.dropped)
+
+    def _drain(self) -> None:
+        assert self._queue is not None
+        while (item := self._queue.get()) is not None:
+            self._handle(*item)
+
+    def _handle(self, obs: Input, plans: list[Plan], tick: TickView | None, belief: Any) -> None:
+        c0 = time.thread_time()
         try:
             if tick is not None:
-                self._on_tick(tick)
+                self._on_tick(tick, belief)
             for plan in plans:
                 self._on_plan(plan)
             if isinstance(obs, TrackReset):
@@ -147,13 +182,15 @@ class FoxgloveSink:
         except Exception:  # a broken message must not cost the robot its plans
             self.bad.report("foxglove", "Foxglove sink: cannot log a message; the run goes on", level=logging.ERROR,
                             exc_info=True)
+        if tick is not None:
+            self.work.add("cpu", (time.thread_time() - c0) * 1e3)
 
-    def _on_tick(self, tick: TickView) -> None:
+    def _on_tick(self, tick: TickView, belief: Any) -> None:
         t, at = tick.t, m.ns(tick.t)
         self._t = t
         self._ticks += 1
         self.tf.log(m.transform(t, tick.pose), log_time=at)
-        for ch, grid in zip(self.grids, m.belief_grids(t, tick.belief())):
+        for ch, grid in zip(self.grids, m.belief_grids(t, belief)):
             ch.log(grid, log_time=at)
         self.tracks.log(m.tracks(tick), log_time=at)
         self.ssl.log(m.ssl_potentials(tick), log_time=at)
@@ -191,7 +228,11 @@ class FoxgloveSink:
         self.log.log(m.log(self._t, level, text), log_time=m.ns(self._t))
 
     def close(self) -> None:
-        """Finish the MCAP file and stop the server; idempotent."""
+        """Log what is queued, finish the MCAP file and stop the server; idempotent."""
+        worker, self._worker = self._worker, None
+        if worker is not None and self._queue is not None:
+            self._queue.put(None)
+            worker.join(timeout=60)
         writer, self.writer = self.writer, None
         server, self.server = self.server, None
         if writer is not None:
