@@ -3,7 +3,8 @@
 ``RuntimeCore`` calls an observer it was given, after every input it consumed, with what it already
 has: the input, the plans it made from it, and, when the input closed 10 Hz ticks, a ``TickView`` of
 the newest one. The observer must not change the core; it is called on the core's thread, so it
-must be quick (the Foxglove sink stays within 2 ms of the tick's P95, docs/runtime.md). Nothing here
+must be quick (the Foxglove sink renders the belief and queues the rest for its own thread), and it
+must call ``belief()`` before it returns (the field moves on with the next input). Nothing here
 imports a visualization package: a core without an observer calls nothing.
 """
 

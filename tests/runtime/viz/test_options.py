@@ -1,4 +1,4 @@
-"""``--foxglove`` / ``--mcap``: parsing, where the MCAP goes, and what a child runtime is given."""
+"""``--foxglove`` / ``--mcap``: parsing and where the MCAP goes."""
 
 from __future__ import annotations
 
@@ -17,13 +17,10 @@ def parse(*argv: str) -> argparse.Namespace:
 
 def test_flags_default_to_off_and_a_bare_flag_takes_the_default() -> None:
     off = parse()
-    assert not options.wanted(off) and options.make_sink(off) is None and options.forward(off) == []
+    assert not options.wanted(off) and options.make_sink(off) is None
     on = parse("--foxglove", "--mcap")
     assert on.foxglove == options.DEFAULT_PORT and on.foxglove_host == "127.0.0.1"
     assert options.mcap_path(on, Path("/r")) == Path("/r/run.mcap")
-    assert options.forward(on, Path("/x/run.mcap")) == ["--foxglove", "8765", "--foxglove-host", "127.0.0.1", "--mcap",
-                                                         "/x/run.mcap"]
-    assert options.forward(on) == ["--foxglove", "8765", "--foxglove-host", "127.0.0.1", "--mcap"]
     given = parse("--foxglove", "0", "--mcap", "a.mcap")
     assert given.foxglove == 0 and options.mcap_path(given, None) == Path("a.mcap")
 

@@ -76,15 +76,3 @@ def make_sink(args: argparse.Namespace, truth: Callable[[float], float | None] |
         return FoxgloveSink(port=args.foxglove, host=args.foxglove_host, truth=truth)
     except RuntimeError as exc:  # the SDK's FoxgloveError, e.g. the port is in use
         raise ValueError(f"--foxglove {args.foxglove} on {args.foxglove_host}: cannot serve ({exc})") from None
-
-
-def forward(args: argparse.Namespace, mcap_default: Path | None = None) -> list[str]:
-    """The same options for a child ``acousticdiffusion run`` (the demo, odas-loop); a bare ``--mcap``
-    becomes ``mcap_default`` when one is given."""
-    out: list[str] = []
-    if args.foxglove is not None:
-        out += ["--foxglove", str(args.foxglove), "--foxglove-host", args.foxglove_host]
-    if args.mcap is not None:
-        path = args.mcap or (str(mcap_default) if mcap_default is not None else "")
-        out += ["--mcap", path] if path else ["--mcap"]
-    return out
