@@ -23,7 +23,7 @@ def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> N
     # loaded 2-core machine) is published to nobody: the received paths are a prefix of the published.
     truth = json.loads((tmp_path / "truth.json").read_text())
     published = [p for p in read_plans(tmp_path / "run") if p["type"] == "path"]
-    received = truth["plans"]
+    received = [p for p in truth["plans"] if p["type"] == "path"]
     assert len(received) >= 10
     assert [(p["seq"], p["t"]) for p in received] == [(p["seq"], p["t"]) for p in published[: len(received)]]
     assert {"tick", "plan", "denoiser", "encoder"} <= set(m["latency"]["stages"])
