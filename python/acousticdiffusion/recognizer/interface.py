@@ -11,12 +11,16 @@ import numpy as np
 
 from acousticdiffusion.recognizer.backends.base import Backend
 from acousticdiffusion.resources import models_dir
-from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize
+from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize, to_float_audio
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
+from acousticdiffusion.recognizer.evidence import SpeechEvidence
 from acousticdiffusion.recognizer.roles import SourceRole, assign_roles
 from acousticdiffusion.recognizer.scheduler import DueWindow
+from acousticdiffusion.recognizer.track_speech import TrackSpeechHead, TrackSpeechSpec, TrackVad, clip_track_features
 
 CHECKPOINT_ENV = "AD_RECOGNIZER_CHECKPOINT"
+FORGET_S = 5.0
+"""A track without a due window for this long (stream time) has left SST: its state is dropped."""
 
 
 def default_checkpoint_dir() -> Path:
@@ -40,16 +44,55 @@ class WindowRecognition:
     latent: np.ndarray  # (128,) float32
     is_speech: bool  # speech_logit >= logit(speech threshold)
     is_distress: bool  # distress_prob >= distress threshold (meaningful for speech only)
+    confidence: float = 0.5  # P(speech) from the evidence so far: sigmoid(speech_logit - threshold logit)
+
+
+def track_head(checkpoint: RecognizerCheckpoint) -> tuple[TrackSpeechHead, TrackSpeechSpec, float] | None:
+    """The checkpoint's fast per-track speech head (tensors ``track_speech_w``, ``track_speech_b``,
+    ``options.track_speech``), its streaming spec and evidence leak; None for an older checkpoint."""
+    if "track_speech_w" not in checkpoint.tensors:
+        return None
+    opt = dict(checkpoint.options.get("track_speech", {}))
+    try:
+        spec = TrackSpeechSpec(**opt.get("spec", {}))
+        head = TrackSpeechHead(checkpoint.tensor("track_speech_w").astype(np.float64),
+                               float(checkpoint.tensor("track_speech_b")[0]), float(opt["threshold"]))
+        leak = float(opt.get("leak", 0.7))
+    except (KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"bad track speech head in the checkpoint: {e}") from e
+    if head.latent_dim != checkpoint.latent_dim:
+        raise CheckpointError(f"track_speech_w has {head.latent_dim} latent weights, the latent has {checkpoint.latent_dim}")
+    return head, spec, leak
 
 
 class Recognizer:
     """Canonicalize, run a backend, apply the checkpoint's thresholds, assign roles."""
 
-    def __init__(self, backend: Backend, checkpoint: RecognizerCheckpoint) -> None:
+    def __init__(self, backend: Backend, checkpoint: RecognizerCheckpoint, threads: int = 1) -> None:
         if backend.name != checkpoint.backend:
             raise CheckpointError(f"backend {backend.name!r} cannot use a {checkpoint.backend!r} checkpoint")
         self.backend = backend
         self.checkpoint = checkpoint
+        self.track = track_head(checkpoint)
+        self._vad = None
+        self._tracks: TrackVad | None = None
+        self._evidence: SpeechEvidence | None = None
+        self._reset = False
+        if self.track is not None:
+            from acousticdiffusion.recognizer.backends.embedded.silero import SileroVad
+
+            self._vad = SileroVad(threads=threads)
+            self._tracks = TrackVad(self._vad, self.track[1])
+            self._evidence = SpeechEvidence(self.track[2])
+
+    def reset_tracks(self) -> None:
+        """Forget every track's streaming state (ODAS restarted); applied at the next ``process``."""
+        self._reset = True
+
+    @property
+    def threshold_logit(self) -> float:
+        thr = self.checkpoint.thresholds.speech
+        return float(np.log(thr / (1 - thr)))
 
     @property
     def spec(self) -> WindowSpec:
@@ -66,20 +109,33 @@ class Recognizer:
         if not windows:
             return []
         out = self.backend.infer(windows)
+        speech = np.asarray(out.speech_logit, dtype=np.float64)
+        if self.track is not None:
+            assert self._vad is not None
+            head, spec, _ = self.track
+            feats = clip_track_features(self._vad, [w.samples[w.samples.shape[0] - w.valid :] for w in windows],
+                                        spec=spec)
+            speech = head.logits(feats, out.latent) - head.threshold_logit + self.threshold_logit
+        return self._recognitions(speech, out.distress_logit, out.latent)
+
+    def _recognitions(self, speech_logit: np.ndarray, distress_logit: np.ndarray,
+                      latent: np.ndarray) -> list[WindowRecognition]:
         thr = self.checkpoint.thresholds
-        thr_logit = float(np.log(thr.speech / (1 - thr.speech)))
-        sp, dp = _sigmoid(out.speech_logit), _sigmoid(out.distress_logit)
+        thr_logit = self.threshold_logit
+        sp, dp = _sigmoid(speech_logit), _sigmoid(distress_logit)
+        conf = _sigmoid(np.asarray(speech_logit, dtype=np.float64) - thr_logit)
         return [
             WindowRecognition(
                 speech_prob=float(sp[i]),
-                speech_logit=float(out.speech_logit[i]),
+                speech_logit=float(speech_logit[i]),
                 distress_prob=float(dp[i]),
-                distress_logit=float(out.distress_logit[i]),
-                latent=np.asarray(out.latent[i], dtype=np.float32),
-                is_speech=bool(out.speech_logit[i] >= thr_logit),
+                distress_logit=float(distress_logit[i]),
+                latent=np.asarray(latent[i], dtype=np.float32),
+                is_speech=bool(speech_logit[i] >= thr_logit),
                 is_distress=bool(dp[i] >= thr.distress),
+                confidence=float(conf[i]),
             )
-            for i in range(len(windows))
+            for i in range(len(speech_logit))
         ]
 
     def recognize_audio(self, clips: Sequence[np.ndarray], sample_rate: int) -> list[WindowRecognition]:
@@ -91,8 +147,44 @@ class Recognizer:
         return assign_roles(evidence, self.checkpoint.thresholds.speech, self.checkpoint.beta)
 
     def process(self, due: Sequence[DueWindow], sample_rate: int = 16000) -> dict[int, WindowRecognition]:
-        """Recognize the scheduler's due windows as one batch: track id -> recognition."""
-        recs = self.recognize([self.canonicalize(d.audio, sample_rate) for d in due])
+        """Recognize the scheduler's due windows as one batch: track id -> recognition.
+
+        With a track speech head the speech logit is the fast decision: Silero streamed over each
+        track's audio since its birth (what is new in each due window), the head on its statistics
+        and the window's latent, accumulated over the track's decisions (``evidence.py``); the
+        10.24 s window still gives the latent and distress."""
+        if not due:
+            return {}
+        wins = [self.canonicalize(d.audio, sample_rate) for d in due]
+        if self.track is None:
+            return {d.track_id: r for d, r in zip(due, self.recognize(wins))}
+        n = self.spec.window_samples
+        for i, w in enumerate(wins):
+            if w.samples.shape != (n,):
+                raise ValueError(f"window {i} has shape {w.samples.shape}, the checkpoint wants ({n},)")
+        assert self._tracks is not None and self._evidence is not None
+        if self._reset:
+            self._reset = False
+            self._tracks.forget(())
+            self._evidence.forget(())
+        head, _, _ = self.track
+        out = self.backend.infer(wins)
+        for d in due:
+            audio = to_float_audio(d.audio)
+            if sample_rate != 16000:
+                from acousticdiffusion.resampling import resample
+
+                audio = resample(audio, sample_rate, 16000)
+            total = d.total if d.total is not None and sample_rate == 16000 else audio.shape[0]
+            self._tracks.push_total(d.track_id, audio, total, d.time_s)
+        self._tracks.run()
+        t_last = max(d.time_s for d in due)
+        self._tracks.forget_older(t_last, FORGET_S, keep=[d.track_id for d in due])
+        self._evidence.forget(self._tracks.track_ids)
+        feats = np.stack([self._tracks.features(d.track_id) for d in due])
+        margin = head.logits(feats, out.latent) - head.threshold_logit
+        acc = np.array([self._evidence.update(d.track_id, float(m)) for d, m in zip(due, margin)])
+        recs = self._recognitions(acc + self.threshold_logit, out.distress_logit, out.latent)
         return {d.track_id: r for d, r in zip(due, recs)}
 
 
@@ -112,8 +204,8 @@ def load_recognizer(
     if ckpt.backend == "embedded":
         from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedBackend
 
-        return Recognizer(EmbeddedBackend(ckpt, threads=threads), ckpt)
+        return Recognizer(EmbeddedBackend(ckpt, threads=threads), ckpt, threads=threads)
     from acousticdiffusion.recognizer.backends.ast.onnx_backend import AstOnnxBackend
 
     path = Path(onnx_path) if onnx_path is not None else d / "ast_recognizer.onnx"
-    return Recognizer(AstOnnxBackend(ckpt, path, threads=threads), ckpt)
+    return Recognizer(AstOnnxBackend(ckpt, path, threads=threads), ckpt, threads=threads)

@@ -18,6 +18,7 @@ class DueWindow:
     track_id: int
     time_s: float  # stream time of the window's last sample
     audio: np.ndarray  # raw trailing audio, oldest first, at most the window length
+    total: int | None = None  # samples the track has delivered in all (None: ``audio`` is all of it)
 
 
 class WindowScheduler:
@@ -55,5 +56,5 @@ class WindowScheduler:
             count = self.buffers.total_samples(tid) // self.hop_samples
             if count > self._emitted.get(tid, 0):
                 self._emitted[tid] = count
-                due.append(DueWindow(tid, t, self.buffers.latest(tid)))
+                due.append(DueWindow(tid, t, self.buffers.latest(tid), self.buffers.total_samples(tid)))
         return due

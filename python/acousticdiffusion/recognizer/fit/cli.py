@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ravdess", type=Path, help="RAVDESS root (fearful = distress)")
     parser.add_argument("--librispeech", type=Path, help="LibriSpeech root (calm speech)")
     parser.add_argument("--esc50", type=Path, help="ESC-50 root (non-speech)")
+    parser.add_argument("--corpus", type=Path, help="real-ODAS corpus (docs/corpus.md): also fit on its fit split's "
+                        "separated tracks, with the fast per-track speech head (embedded only)")
     parser.add_argument("--limit", type=int, help="at most this many files per corpus")
     parser.add_argument("--synth", action="store_true", help="add the synthesized set even with corpora")
     parser.add_argument("--distress", type=int, default=150, help="synthesized distress clips")
@@ -60,13 +62,22 @@ def run(args: argparse.Namespace) -> int:
     clips = collect_clips(args)
     provenance = {"seed": args.seed, "sources": [s for s in ("ravdess", "librispeech", "esc50") if getattr(args, s)]
                   or ["synth"]}
-    if args.backend == "embedded":
+    if args.backend == "embedded" and args.corpus:
+        from acousticdiffusion.recognizer.fit.corpus_fit import CorpusFitConfig, fit_with_corpus
+
+        provenance["sources"].append("odas_corpus")
+        ckpt = fit_with_corpus(clips, args.corpus, spec, beta=args.beta, cfg=CorpusFitConfig(threads=args.threads),
+                               progress=True, provenance=provenance)
+        ckpt.save(args.out)
+    elif args.backend == "embedded":
         from acousticdiffusion.recognizer.fit.embedded import EmbeddedFitConfig, fit_embedded
 
         ckpt = fit_embedded(clips, spec, beta=args.beta, cfg=EmbeddedFitConfig(threads=args.threads),
                             progress=True, provenance=provenance)
         ckpt.save(args.out)
     else:
+        if args.corpus:
+            raise SystemExit("--corpus fits the embedded backend only (the AST head has no track speech head yet)")
         if not args.ast_model:
             raise SystemExit("--backend ast needs --ast-model (a local AST directory or hub id)")
         from acousticdiffusion.recognizer.fit.ast import AstFitConfig, fit_ast

@@ -44,6 +44,16 @@ class SileroVad:
         self._session = cpu_session(path, threads)
         self._sr = np.array(SAMPLE_RATE, dtype=np.int64)
 
+    def step(self, inp: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One streaming step: ``inp`` (batch, 64 + 512) context plus new samples, ``state``
+        (2, batch, 128) -> (probabilities (batch,), next state)."""
+        x = np.ascontiguousarray(inp, dtype=np.float32)
+        if x.ndim != 2 or x.shape[1] != CONTEXT + CHUNK or state.shape != (2, x.shape[0], 128):
+            raise ValueError(f"step wants (batch, {CONTEXT + CHUNK}) input and (2, batch, 128) state, "
+                             f"got {x.shape} and {state.shape}")
+        prob, nxt = self._session.run(None, {"input": x, "state": np.ascontiguousarray(state, np.float32), "sr": self._sr})
+        return np.asarray(prob)[:, 0], np.asarray(nxt)
+
     def frame_probs(self, audio: np.ndarray) -> np.ndarray:
         """``audio`` (batch, n) float32 at 16 kHz, n a multiple of 512 -> (batch, n // 512) probs."""
         x = np.asarray(audio, dtype=np.float32)
