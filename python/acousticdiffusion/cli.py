@@ -19,6 +19,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "field-demo": ("acousticdiffusion.field_demo", "the belief field alone: triangulate a caller from bearings while driving sideways"),
     "bench": ("acousticdiffusion.bench.cli", "run a benchmark and print one JSON object"),
     "fit-recognizer": ("acousticdiffusion.recognizer.fit.cli", "fit the recognizer heads and thresholds, write a checkpoint"),
+    "recognizer-report": ("acousticdiffusion.recognizer.fit.report_cli", "speech gate, distress and latency on the real-ODAS corpus's tracks"),
+    "fit-recognition-model": ("acousticdiffusion.dataset.recognition_cli", "fit the dataset's real-ODAS recognition model on the corpus"),
     "odas-loop": ("acousticdiffusion.odasloop.loop_cli", "closed-loop trials with a real odaslive (runtime vs ODAS-goal); Table VI"),
     "odas-corpus": ("acousticdiffusion.odasloop.corpus_cli", "record the labelled corpus of real odaslive output (resumable)"),
     "odas-emulate": ("acousticdiffusion.closedloop.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),

@@ -66,6 +66,42 @@ def bench_embedded(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def bench_speech_decision(args: argparse.Namespace, tracks: int = 4, audio_s: float = 20.0) -> dict[str, Any]:
+    """The fast speech decision's cost at the runtime's schedule: ``tracks`` tracks, each delivering
+    0.5 s of audio per decision; Silero streamed (one thread), statistics and the track head. CPU
+    seconds (process time) per second of audio = the share of one core it takes."""
+    from acousticdiffusion.recognizer.backends.embedded.silero import SileroVad
+    from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint
+    from acousticdiffusion.recognizer.interface import default_checkpoint_dir, track_head
+    from acousticdiffusion.recognizer.track_speech import TrackVad
+
+    ck = RecognizerCheckpoint.load(args.checkpoint or default_checkpoint_dir())
+    got = track_head(ck)
+    if got is None:
+        raise SystemExit(f"{args.checkpoint or default_checkpoint_dir()}: no track speech head (refit with --corpus)")
+    head, spec, _ = got
+    from acousticdiffusion.audiosynth.sounds import music
+
+    rng = np.random.default_rng(0)
+    n = int(audio_s * 16000)
+    audio = [(music(rng, n, 16000) * 0.1).astype(np.float32) for _ in range(tracks)]
+    latent = np.zeros((tracks, head.latent_dim))
+    tv = TrackVad(SileroVad(threads=1), spec)
+    step = 8000
+    c0, w0 = time.process_time(), time.perf_counter()
+    for s in range(0, n, step):
+        for i in range(tracks):
+            tv.push(i + 1, audio[i][s : s + step])
+        tv.run()
+        head.logits(np.stack([tv.features(i + 1) for i in range(tracks)]), latent)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    ratio = cpu / audio_s
+    print(f"speech decision, {tracks} tracks: {cpu:.2f} CPU s for {audio_s:.0f} s of audio = {100 * ratio:.1f} % "
+          f"of one core (bar: <= 10 %; wall {wall:.2f} s)")
+    return {"speech_decision_tracks": tracks, "speech_decision_cpu_s_per_audio_s": ratio,
+            "speech_decision_core_share": ratio, "speech_decision_wall_s_per_audio_s": wall / audio_s}
+
+
 def bench_ast(args: argparse.Namespace) -> dict[str, Any]:
     import onnxruntime as ort
     import torch
@@ -124,6 +160,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     result: dict[str, Any] = {"threads": args.threads, "window_s": 10.24, "hop_s": 0.5,
                               "required_windows_per_s_per_track": WINDOWS_PER_TRACK_S}
     result.update(bench_embedded(args))
+    result.update(bench_speech_decision(args))
     if args.ast_size != "none":
         result.update(bench_ast(args))
     return result

@@ -18,6 +18,7 @@ from typing import Any
 from acousticdiffusion import atomic
 from acousticdiffusion.dataset.episode import Episode, simulate_episode
 from acousticdiffusion.dataset.config import SynthConfig
+from acousticdiffusion.dataset.recognition import recognition_stats
 from acousticdiffusion.odas.emulate import ReplayCapture
 from acousticdiffusion.scenes.library import Library
 from acousticdiffusion.scenes.scene import Scene
@@ -25,7 +26,8 @@ from acousticdiffusion.sim.odas_format import ssl_message, sst_message
 
 
 def episode_with_audio(scene: Scene, library: Library, cfg: SynthConfig) -> Episode:
-    return simulate_episode(scene, library, cfg.sim, cfg.expert, cfg.odas, with_audio=True)
+    return simulate_episode(scene, library, cfg.sim, cfg.expert, cfg.odas, with_audio=True,
+                            recognition=recognition_stats(cfg.recognition))
 
 
 def replay_capture(ep: Episode) -> ReplayCapture:

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from acousticdiffusion.dataset.recognition import RecognitionConfig
 from acousticdiffusion.expert.potential import ExpertConfig
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.resources import shipped_config
@@ -44,6 +45,7 @@ class SynthConfig:
     windows: WindowConfig = WindowConfig()
     odas: OdasConfig = OdasConfig()
     dataset: ShardConfig = ShardConfig()
+    recognition: RecognitionConfig = RecognitionConfig()
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SynthConfig:
@@ -55,6 +57,8 @@ class SynthConfig:
     def content_hash(self) -> str:
         d = self.as_dict()
         d["library"].pop("cache_dir", None)
+        if d["recognition"]["model"] == "oracle":  # today's recognitions: the hash of existing datasets stays
+            d.pop("recognition")
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

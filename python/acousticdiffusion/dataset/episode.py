@@ -26,6 +26,10 @@ from acousticdiffusion.sim.odas_format import separated_hops, ssl_messages, sst_
 from acousticdiffusion.sim.params import SimParams
 from acousticdiffusion.windows.layout import DISTRACTOR_CLASSES
 from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
+from acousticdiffusion.dataset.recognition import RecognitionStats, track_recognitions
+from acousticdiffusion.scenes.library import CALLER_CLASSES, SPEAKER_CLASSES
+
+SPEECH_CLASSES = CALLER_CLASSES + SPEAKER_CLASSES
 
 RECOGNITION_DELAY_S = 0.5
 DISTRACTOR_INDEX = {c: i for i, c in enumerate(DISTRACTOR_CLASSES)}
@@ -60,7 +64,9 @@ def cached_recognition(scene: Scene, library: Library, source: int, track_id: in
 
 
 def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: ExpertConfig, odas: OdasConfig,
-                     with_audio: bool = False) -> Episode:
+                     with_audio: bool = False, recognition: RecognitionStats | None = None) -> Episode:
+    """``recognition``: None for the oracle recognitions (one per track, 0.5 s after birth), else the
+    corpus-fitted model of ``dataset.recognition``."""
     rng = np.random.default_rng([scene.seed, 1])
     t_rel, poses = robot_motion(scene, expert, rng)
     hop_s = params.hop_s
@@ -90,12 +96,21 @@ def simulate_episode(scene: Scene, library: Library, params: SimParams, expert: 
     t0 = scene.first_timestamp * hop_s
     odom = [OdomObs(float(t0 + t), float(p[0]), float(p[1]), float(p[2])) for t, p in zip(t_rel, poses)]
     recs: list[RecognitionObs] = []
+    rec_rng = np.random.default_rng([scene.seed, 2])
+    thr_logit = math.log(library.speech_threshold / (1 - library.speech_threshold))
     for tid in sorted(stream.track_source):
         hops_alive = np.nonzero((stream.sst_id == tid).any(axis=1))[0]
         if hops_alive.size == 0:
             continue
         birth = float(stream.timestamp[hops_alive[0]]) * hop_s
-        recs.append(cached_recognition(scene, library, stream.track_source[tid], tid, birth + RECOGNITION_DELAY_S))
+        src = stream.track_source[tid]
+        base = cached_recognition(scene, library, src, tid, birth + RECOGNITION_DELAY_S)
+        if recognition is None:
+            recs.append(base)
+            continue
+        cls = "phantom" if src == PHANTOM else scene.sources[src].cls
+        death = float(stream.timestamp[hops_alive[-1]]) * hop_s
+        recs += track_recognitions(recognition, cls, cls in SPEECH_CLASSES, base, birth, death, thr_logit, rec_rng)
     recs.sort(key=lambda r: (r.t, r.track_id))
     return Episode(scene, stream, ssl_messages(stream), sst_messages(stream),
                    separated_hops(stream) if stream.separated is not None else None, odom, recs, hop_s, t0)

@@ -59,12 +59,13 @@ def scene_seed(seed: int, split: str, i: int) -> int:
 
 def make_window(cfg: SynthConfig, library: Library, seed: int, split: str, i: int, recipe: Recipe | None) -> dict[str, np.ndarray]:
     from acousticdiffusion.dataset.episode import simulate_episode
+    from acousticdiffusion.dataset.recognition import recognition_stats
     from acousticdiffusion.dataset.windows import batch_inputs, supervision
 
     counts = {c: library.count(c) for c in library.audio}
     scene_cfg = dataclasses.replace(cfg.scene, p_caller_silent_end=0.0) if split == "val" else cfg.scene
     scene = sample_scene(scene_cfg, counts, scene_seed(seed, split, i), i, recipe)
-    ep = simulate_episode(scene, library, cfg.sim, cfg.expert, cfg.odas)
+    ep = simulate_episode(scene, library, cfg.sim, cfg.expert, cfg.odas, recognition=recognition_stats(cfg.recognition))
     inputs = batch_inputs(ep, cfg.windows, cfg.odas, library.speech_threshold, library.beta)
     arrays = dict(inputs.arrays)
     arrays.update(supervision(ep, inputs, cfg.expert))

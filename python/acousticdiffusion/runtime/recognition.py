@@ -33,9 +33,10 @@ class RecognitionStage:
         self.sample_rate = spec.sample_rate
 
     def reset(self) -> None:
-        """Forget every track's audio (ODAS restarted: its track ids start again)."""
+        """Forget every track's audio and speech evidence (ODAS restarted: its track ids start again)."""
         spec = self.recognizer.spec
         self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, self.hop_s)
+        self.recognizer.reset_tracks()
 
     @property
     def speech_threshold(self) -> float:

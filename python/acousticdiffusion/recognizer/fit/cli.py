@@ -24,6 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--esc50", type=Path, help="ESC-50 root (non-speech)")
     parser.add_argument("--corpus", type=Path, help="real-ODAS corpus (docs/corpus.md): also fit on its fit split's "
                         "separated tracks, with the fast per-track speech head (embedded only)")
+    parser.add_argument("--distress-from-corpus", action="store_true",
+                        help="with --corpus: also fit the distress probe on the corpus's callers vs calm speakers")
     parser.add_argument("--limit", type=int, help="at most this many files per corpus")
     parser.add_argument("--synth", action="store_true", help="add the synthesized set even with corpora")
     parser.add_argument("--distress", type=int, default=150, help="synthesized distress clips")
@@ -66,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         from acousticdiffusion.recognizer.fit.corpus_fit import CorpusFitConfig, fit_with_corpus
 
         provenance["sources"].append("odas_corpus")
-        ckpt = fit_with_corpus(clips, args.corpus, spec, beta=args.beta, cfg=CorpusFitConfig(threads=args.threads),
+        ckpt = fit_with_corpus(clips, args.corpus, spec, beta=args.beta, cfg=CorpusFitConfig(threads=args.threads, distress_from_corpus=args.distress_from_corpus),
                                progress=True, provenance=provenance)
         ckpt.save(args.out)
     elif args.backend == "embedded":

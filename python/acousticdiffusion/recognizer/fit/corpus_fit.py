@@ -7,8 +7,10 @@
 * Track speech head (``track_speech.py``: 7 streamed-VAD statistics + the standardized latent): the
   synthesized clips at 1 s and at their end, and every 0.5 s decision of every corpus fit track
   (label: the followed source is speech; phantom tracks are not).
-* Distress probe: synthesized speech clips + corpus speech decisions (callers are distress, calm
-  speakers calm).
+* Distress probe: synthesized speech clips; with ``distress_from_corpus`` also the corpus speech
+  decisions (callers distress, calm speakers calm). Off by default: on the corpus val tracks it did
+  not separate callers from calm speakers better (60.4 % vs 61.4 % per decision) and it lost the
+  held-out synthesized voices (68 % vs 93 %), docs/recognizer.md.
 
 Both speech heads' biases are shifted so that their balanced-accuracy threshold is the checkpoint's
 speech threshold (0.5, logit 0): the speech logit the windows carry keeps its meaning (>= 0 is
@@ -49,6 +51,7 @@ class CorpusFitConfig:
     track_l2: float = 3.0
     distress_l2: float = 3.0
     leak: float = 0.7
+    distress_from_corpus: bool = False
     hop_s: float = 0.5
     batch: int = 32
     threads: int = 1
@@ -131,9 +134,11 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec 
 
     # distress probe
     z_s = (feats.latent_raw[is_sp].astype(np.float64) - mean) / std
-    z_c = (c_lat[c_y.astype(bool)] - mean) / std
-    zd = np.concatenate([z_s, z_c])
-    yd = np.concatenate([np.array([c.distress for c in clips], dtype=float)[is_sp], c_dis[c_y.astype(bool)]])
+    zd = z_s
+    yd = np.array([c.distress for c in clips], dtype=float)[is_sp]
+    if cfg.distress_from_corpus:
+        zd = np.concatenate([zd, (c_lat[c_y.astype(bool)] - mean) / std])
+        yd = np.concatenate([yd, c_dis[c_y.astype(bool)]])
     distress = fit_logistic(zd, yd, l2=cfg.distress_l2)
     p_d = _sigmoid(distress.logits(zd))
     thr_d = balanced_threshold(p_d, yd)
@@ -145,6 +150,7 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec 
         "fit_speech_accuracy": acc_w, "window_threshold_before_shift": thr_w,
         "fit_track_speech_accuracy": acc_t, "track_threshold_before_shift": thr_t,
         "fit_distress_accuracy": float(((p_d >= thr_d) == yd.astype(bool)).mean()),
+        "distress_from_corpus": cfg.distress_from_corpus,
         "labels_seen": sorted({c.label for c in clips} | {d.track.cls for d in di}),
         **(provenance or {}),
     }

@@ -1,0 +1,139 @@
+"""The dataset's recognition model: oracle (today) or fitted on the real-ODAS corpus."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acousticdiffusion.dataset.config import SynthConfig
+from acousticdiffusion.dataset.recognition import (
+    ClassStats,
+    RecognitionConfig,
+    RecognitionStats,
+    load_stats,
+    recognition_stats,
+    track_recognitions,
+)
+from acousticdiffusion.dataset.recognition_fit import fit_stats
+from acousticdiffusion.recognizer.fit.corpus_eval import TrackDecisions
+from acousticdiffusion.recognizer.fit.corpus_tracks import HOP, CorpusTrack
+from acousticdiffusion.tomlconfig import ConfigError
+from acousticdiffusion.windows.observations import RecognitionObs
+
+BASE = RecognitionObs(0.0, 5, 1.0, 0.7, np.zeros(128, np.float32))
+
+
+def _stats(**rows: ClassStats) -> RecognitionStats:
+    return RecognitionStats(0.5, 0.5, dict(rows), {})
+
+
+def test_a_perfect_class_always_reads_right_and_the_chain_keeps_errors_in_runs() -> None:
+    rng = np.random.default_rng(0)
+    st = _stats(caller_male=ClassStats(1.0, 0.0, 0.0, (3.0, 1.0), (0.5, 0.5)),
+                music=ClassStats(0.0, 0.0, 0.0, (3.0, 2.0), (0.1, 0.1)))
+    recs = track_recognitions(st, "caller_male", True, BASE, 10.0, 14.0, 0.0, rng)
+    assert [r.t for r in recs] == pytest.approx(list(np.arange(10.5, 14.01, 0.5)))
+    assert all(r.speech_logit > 0 and r.track_id == 5 and r.distress_prob == 0.7 for r in recs)
+    wrong = track_recognitions(st, "music", False, BASE, 0.0, 3.0, 0.0, rng)
+    assert all(r.speech_logit > 0 for r in wrong)  # a music track misread as speech all along
+    assert track_recognitions(st, "music", False, BASE, 0.0, 0.2, 0.0, rng) == []  # died before its first decision
+
+
+def test_error_rates_follow_the_chain() -> None:
+    rng = np.random.default_rng(1)
+    st = _stats(noise=ClassStats(0.8, 0.1, 0.5, (3.0, 1.0), (0.5, 0.5)))
+    ok = []
+    for _ in range(400):
+        ok += [r.speech_logit < 0 for r in track_recognitions(st, "noise", False, BASE, 0.0, 5.0, 0.0, rng)]
+    stationary = 0.5 / (0.5 + 0.1)
+    assert 0.78 < np.mean(ok) < stationary + 0.03
+
+
+def test_stats_round_trip_and_bad_files(tmp_path: Path) -> None:
+    st = _stats(phantom=ClassStats(0.5, 0.2, 0.3, (2.0, 1.0), (1.0, 0.5)))
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(st.to_json()))
+    back = load_stats(RecognitionConfig(model="odas", stats=str(p)))
+    assert back.classes == st.classes and back.first_s == 0.5
+    with pytest.raises(ValueError, match="no class"):
+        back.row("music")
+    p.write_text(json.dumps({**st.to_json(), "format": "x"}))
+    with pytest.raises(ValueError, match="format"):
+        load_stats(RecognitionConfig(model="odas", stats=str(p)))
+    with pytest.raises(FileNotFoundError, match="fit-recognition-model"):
+        load_stats(RecognitionConfig(model="odas", stats=str(tmp_path / "none.json")))
+    with pytest.raises(ConfigError, match="model"):
+        RecognitionConfig(model="perfect")
+    with pytest.raises(ValueError, match="p_first"):
+        ClassStats(1.5, 0.0, 0.0, (1.0, 1.0), (1.0, 1.0))
+    assert recognition_stats(RecognitionConfig()) is None
+
+
+def test_shipped_stats_load_and_cover_every_class() -> None:
+    st = load_stats(RecognitionConfig(model="odas"))
+    for c in ("caller_female", "caller_male", "speech_female", "speech_male", "noise", "laughter", "phantom"):
+        assert 0.0 <= st.row(c).p_first <= 1.0
+    assert st.hop_s == 0.5 and 0.0 < st.first_s < 2.0
+
+
+def test_the_oracle_default_keeps_the_config_hash_and_odas_changes_it() -> None:
+    cfg = SynthConfig()
+    odas = dataclasses.replace(cfg, recognition=RecognitionConfig(model="odas"))
+    assert cfg.content_hash() != odas.content_hash()
+    d = cfg.as_dict()
+    assert d["recognition"] == {"model": "oracle", "stats": ""}
+
+
+def _track(cls: str, role: str, duplicate: bool = False) -> CorpusTrack:
+    return CorpusTrack("s", "fit", 1, cls, role, ("music",), None, duplicate, 0.0, np.array([0.008, 5.0]),
+                       np.zeros(2 * HOP, np.int16))
+
+
+def test_fit_counts_first_break_and_mend() -> None:
+    dec = [TrackDecisions(_track("caller_male", "caller"), np.array([0.5, 1.0, 1.5, 2.0]), np.array([-1.0, 2.0, 2.0, -1.0])),
+           TrackDecisions(_track("caller_male", "caller", True), np.array([0.5, 1.0]), np.array([3.0, 3.0])),
+           TrackDecisions(_track("phantom", "phantom"), np.array([0.5]), np.array([-2.0]))]
+    st = fit_stats(dec)
+    row = st.row("caller_male")
+    assert row.p_first == pytest.approx((1 + 1) / (2 + 2))
+    assert row.p_break == pytest.approx((1 + 1) / (3 + 2))  # correct->correct twice, correct->wrong once
+    assert row.p_mend == pytest.approx((1 + 1) / (1 + 2))
+    assert row.mag_mean[0] == pytest.approx(np.mean([2, 2, 3, 3]))
+    assert st.report["per_class"]["caller_male"]["latency_birth_to_correct_median_s"] == pytest.approx(1.0)
+    assert st.report["duplicate_tracks"] == {"decisions": 2, "error_rate": 0.0}
+    assert st.report["rebirth"]["sources_with_several_tracks"] == 1
+    assert st.first_s == pytest.approx(0.5)
+
+
+def test_episodes_carry_a_recognition_per_decision_with_the_odas_model(tmp_path_factory) -> None:  # type: ignore[no-untyped-def]
+    from acousticdiffusion.dataset.episode import simulate_episode
+    from acousticdiffusion.dataset.shards import scene_seed
+    from acousticdiffusion.scenes.scene import sample_scene
+    from synth_helpers import library, needs_espeak
+
+    if needs_espeak.args[0]:
+        pytest.skip("espeak-ng is not installed")
+    cfg, lib = library(tmp_path_factory, "train")
+    counts = {c: lib.count(c) for c in lib.audio}
+    sc = sample_scene(cfg.scene, counts, scene_seed(3, "train", 0), 0)
+    oracle = simulate_episode(sc, lib, cfg.sim, cfg.expert, cfg.odas)
+    st = load_stats(RecognitionConfig(model="odas"))
+    odas = simulate_episode(sc, lib, cfg.sim, cfg.expert, cfg.odas, recognition=st)
+    assert len({r.track_id for r in oracle.recognitions}) == len(oracle.recognitions)
+    assert {r.track_id for r in odas.recognitions} <= {r.track_id for r in oracle.recognitions}
+    assert len(odas.recognitions) > len(oracle.recognitions)
+    assert [r.t for r in odas.recognitions] == sorted(r.t for r in odas.recognitions)
+    assert oracle.stream.sst_id.tolist() == odas.stream.sst_id.tolist()  # ODAS itself is not touched
+
+
+def test_a_class_without_tracks_uses_the_pooled_row() -> None:
+    dec = [TrackDecisions(_track("noise", "distractor"), np.array([0.5, 1.0]), np.array([-2.0, 1.0]))]
+    st = fit_stats(dec)
+    assert st.row("music", False) == st.row("non-speech") and st.row("noise").p_first == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="no class"):
+        st.row("music")
+    assert st.report["tracks"] == 1
