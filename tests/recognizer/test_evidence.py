@@ -62,3 +62,18 @@ def test_bad_values_and_confidence() -> None:
     ev.forget([2])
     assert ev.get(1) is None and ev.get(2) == 1.0
     assert confidence(0.0) == 0.5 and confidence(3.0) > confidence(1.0) > 0.5 > confidence(-1.0)
+
+
+def test_leaky_mean_weights_recent_values_and_forgets() -> None:
+    from acousticdiffusion.recognizer.evidence import LeakyMean
+
+    m = LeakyMean(leak=0.5)
+    assert m.update(1, 2.0) == 2.0
+    assert m.update(1, -1.0) == pytest.approx((0.5 * 2.0 - 1.0) / 1.5)
+    assert LeakyMean(leak=0.0).update(1, 3.0) == 3.0
+    m.forget([])
+    assert m.update(1, 4.0) == 4.0
+    with pytest.raises(ValueError, match="leak"):
+        LeakyMean(leak=-0.1)
+    with pytest.raises(ValueError, match="not finite"):
+        m.update(1, float("inf"))

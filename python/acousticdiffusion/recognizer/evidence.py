@@ -46,6 +46,31 @@ class SpeechEvidence:
             del self._e[tid]
 
 
+class LeakyMean:
+    """Per-track mean with forgetting, ``(sum leak^j x_{k-j}) / (sum leak^j)``: the distress logit
+    of a track averaged over its recent decisions, so one window's swing (a young track's estimate
+    from half a second of audio) does not flip which speaker is preferred."""
+
+    def __init__(self, leak: float = 0.7) -> None:
+        if not 0.0 <= leak < 1.0:
+            raise ValueError(f"LeakyMean.leak = {leak}: must be in [0, 1)")
+        self.leak = leak
+        self._s: dict[int, tuple[float, float]] = {}
+
+    def update(self, track_id: int, x: float) -> float:
+        if not math.isfinite(x):
+            raise ValueError(f"value of track {track_id} is not finite: {x}")
+        s, w = self._s.get(track_id, (0.0, 0.0))
+        s, w = self.leak * s + float(x), self.leak * w + 1.0
+        self._s[track_id] = (s, w)
+        return s / w
+
+    def forget(self, keep: Iterable[int]) -> None:
+        k = set(keep)
+        for tid in [t for t in self._s if t not in k]:
+            del self._s[tid]
+
+
 def confidence(evidence: float) -> float:
     """Probability that the track is speech given the accumulated evidence."""
     return 0.5 * (1.0 + math.tanh(0.5 * evidence))

@@ -13,7 +13,7 @@ from acousticdiffusion.recognizer.backends.base import Backend
 from acousticdiffusion.resources import models_dir
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize, to_float_audio
 from acousticdiffusion.recognizer.checkpoint import CheckpointError, RecognizerCheckpoint
-from acousticdiffusion.recognizer.evidence import SpeechEvidence
+from acousticdiffusion.recognizer.evidence import LeakyMean, SpeechEvidence
 from acousticdiffusion.recognizer.roles import SourceRole, assign_roles
 from acousticdiffusion.recognizer.scheduler import DueWindow
 from acousticdiffusion.recognizer.track_speech import TrackSpeechHead, TrackSpeechSpec, TrackVad, clip_track_features
@@ -77,6 +77,7 @@ class Recognizer:
         self._vad = None
         self._tracks: TrackVad | None = None
         self._evidence: SpeechEvidence | None = None
+        self._distress = LeakyMean()
         self._reset = False
         if self.track is not None:
             from acousticdiffusion.recognizer.backends.embedded.silero import SileroVad
@@ -84,6 +85,7 @@ class Recognizer:
             self._vad = SileroVad(threads=threads)
             self._tracks = TrackVad(self._vad, self.track[1])
             self._evidence = SpeechEvidence(self.track[2])
+            self._distress = LeakyMean(self.track[2])
 
     def reset_tracks(self) -> None:
         """Forget every track's streaming state (ODAS restarted); applied at the next ``process``."""
@@ -167,6 +169,7 @@ class Recognizer:
             self._reset = False
             self._tracks.forget(())
             self._evidence.forget(())
+            self._distress.forget(())
         head, _, _ = self.track
         out = self.backend.infer(wins)
         for d in due:
@@ -181,10 +184,12 @@ class Recognizer:
         t_last = max(d.time_s for d in due)
         self._tracks.forget_older(t_last, FORGET_S, keep=[d.track_id for d in due])
         self._evidence.forget(self._tracks.track_ids)
+        self._distress.forget(self._tracks.track_ids)
         feats = np.stack([self._tracks.features(d.track_id) for d in due])
         margin = head.logits(feats, out.latent) - head.threshold_logit
         acc = np.array([self._evidence.update(d.track_id, float(m)) for d, m in zip(due, margin)])
-        recs = self._recognitions(acc + self.threshold_logit, out.distress_logit, out.latent)
+        dis = np.array([self._distress.update(d.track_id, float(x)) for d, x in zip(due, out.distress_logit)])
+        recs = self._recognitions(acc + self.threshold_logit, dis, out.latent)
         return {d.track_id: r for d, r in zip(due, recs)}
 
 
