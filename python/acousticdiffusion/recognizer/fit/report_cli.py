@@ -45,7 +45,8 @@ def distress_score(decisions: Sequence[Any], threshold: float) -> dict[str, Any]
 
 
 def _table(title: str, rows: dict[str, dict[str, Any]]) -> list[str]:
-    out = [f"| {title} | decisions | correct |", "|---|---|---|"]
+    cols = title.count("|") + 3
+    out = [f"| {title} | decisions | correct |", "|" + "---|" * cols]
     out += [f"| {k} | {v['n']} | {100 * v['rate']:.1f} % |" for k, v in rows.items()]
     return out + [""]
 
