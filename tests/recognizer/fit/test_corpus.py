@@ -52,3 +52,20 @@ def test_score_rates_and_latency() -> None:
     assert s["latency_p90_s"] == float("inf") and s["latency_finite_median_s"] == pytest.approx(1.0)
     assert s["speech_attract"]["n"] == 5 and s["nonspeech_neutral"]["rate"] == pytest.approx(2 / 3)
     assert level_bin(None) == "phantom" and level_bin(-25.0) == "-28..-24 dB"
+
+
+def test_report_and_recognition_model_commands_on_the_slice(tmp_path: Path) -> None:
+    from acousticdiffusion import cli
+
+    assert cli.main(["recognizer-report", "--corpus", str(SLICE), "--split", "all", "--out", str(tmp_path / "r")]) == 0
+    rep = json.loads((tmp_path / "r" / "shipped.json").read_text())
+    assert rep["tracks"] == 3 and rep["score"]["latency_callers"] == 1
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "| class | competing source | decisions | correct |\n|---|---|---|---|" in md
+    assert (tmp_path / "r" / "latency.png").stat().st_size > 1000
+    out = tmp_path / "stats.json"
+    assert cli.main(["fit-recognition-model", "--corpus", str(SLICE), "--split", "all", "--out", str(out)]) == 0
+    from acousticdiffusion.dataset.recognition import RecognitionConfig, load_stats
+
+    st = load_stats(RecognitionConfig(model="odas", stats=str(out)))
+    assert {"caller_female", "domestic", "speech", "non-speech"} <= set(st.classes)
