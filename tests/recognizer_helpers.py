@@ -12,6 +12,7 @@ from acousticdiffusion.odas.captures import default_captures_dir
 from acousticdiffusion.resources import models_dir
 
 SHIPPED_CHECKPOINT = models_dir() / "recognizer" / "embedded"
+ODAS_CHECKPOINT = models_dir() / "recognizer" / "embedded-odas"  # refitted on the real-ODAS corpus (issue 19)
 
 
 def read_sst(path: Path) -> list[dict]:

@@ -7,7 +7,7 @@ inside ``acousticdiffusion/models`` and ``acousticdiffusion/configs``, found thr
 - ``$AD_MODELS_DIR`` replaces the shipped models folder as a whole (a robot with its own models);
   a config key that names a folder (``[runtime] policy``, ``recognizer``) points at one model.
 - A model reference is a folder path (absolute, or relative to the current directory) or the name of
-  a shipped model (``policy``, ``policy-eps``, ``recognizer/embedded``; a leading ``models/`` is
+  a shipped model (``policy``, ``policy-eps``, ``recognizer/embedded``, ``recognizer/embedded-odas``; a leading ``models/`` is
   accepted, as older configs wrote it). A path that exists wins over a shipped name.
 - Nothing is ever written inside the package: what a user creates (run logs, datasets, reports)
   goes under the current directory or an explicit ``--out``.

@@ -14,7 +14,7 @@ from acousticdiffusion.recognizer.fit.corpus_tracks import corpus_tracks
 from acousticdiffusion.recognizer.interface import track_head
 from acousticdiffusion.recognizer.scheduler import DueWindow
 from acousticdiffusion.recognizer.track_speech import TRACK_FEATURES
-from recognizer_helpers import SHIPPED_CHECKPOINT
+from recognizer_helpers import ODAS_CHECKPOINT, SHIPPED_CHECKPOINT
 
 SLICE = Path(__file__).resolve().parents[1] / "data" / "odas_corpus"
 
@@ -85,10 +85,11 @@ def test_a_bad_track_head_is_a_checkpoint_error(tmp_path: Path) -> None:
 
 
 def test_shipped_recognizer_on_the_slice_is_fast_and_right() -> None:
-    """The shipped fast decision on the CI slice: the caller attracts within 1 s of its first sound,
-    every decision on the caller is ATTRACT and every decision on the domestic track NEUTRAL."""
-    rec = load_recognizer()
-    assert rec.track is not None, "the shipped checkpoint has a track speech head"
+    """The shipped fast decision (``recognizer/embedded-odas``) on the CI slice: the caller attracts
+    within 1 s of its first sound, every decision on the caller is ATTRACT and every decision on the
+    domestic track NEUTRAL."""
+    rec = load_recognizer(ODAS_CHECKPOINT)
+    assert rec.track is not None, "the corpus-fitted checkpoint has a track speech head"
     s = score(replay_decisions(rec, corpus_tracks(SLICE)))
     assert s["latency_callers"] == 1 and s["latency_s"][0] <= 1.0
     assert s["per_class"]["caller_female"]["rate"] == 1.0

@@ -36,16 +36,8 @@ def replay(name: str, odometry: list[OdomObs] | None = None):  # type: ignore[no
     return plans, caller_truth(folder, cfg.odas, odometry)
 
 
-SPEAKER_REGRESSION = pytest.mark.xfail(strict=True, reason=(
-    "issue 19: with the corpus-fitted fast speech decision the caller is ATTRACT 0.5 s earlier, while its distress "
-    "(from under 1 s of audio) is still near the calm speaker's; the shipped policy, trained on oracle recognitions, "
-    "then plans poorly (seed 0: 64 %, seeds 0-3 mean 60 %, was 81 / 79 %). Left for the policy retrain on the "
-    "dataset's odas recognition model (docs/recognizer.md)"))
-
-
 @needs_captures
-@pytest.mark.parametrize("name", ["caller_only", "caller_vs_phone",
-                                  pytest.param("caller_vs_speaker", marks=SPEAKER_REGRESSION)])
+@pytest.mark.parametrize("name", ["caller_only", "caller_vs_phone", "caller_vs_speaker"])
 def test_replay_heads_for_the_caller(name: str) -> None:
     plans, truth = replay(name)
     err = tick_errors(plans, truth)
@@ -54,7 +46,6 @@ def test_replay_heads_for_the_caller(name: str) -> None:
 
 
 @needs_captures
-@SPEAKER_REGRESSION
 def test_replay_with_a_competing_speaker_prefers_the_caller_once_recognized() -> None:
     """From 3.6 s (the caller recognized as distressed) until the voices stop, the path points at the
     caller in at least 85 % of ticks and never at the calm speaker."""

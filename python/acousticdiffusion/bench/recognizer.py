@@ -19,6 +19,9 @@ from typing import Any
 
 import numpy as np
 
+FAST_DECISION_MODEL = "recognizer/embedded-odas"
+"""The shipped checkpoint that carries the fast per-track speech decision (fitted with ``--corpus``)."""
+
 log = logging.getLogger(__name__)
 WINDOWS_PER_TRACK_S = 2.0  # one window per track every 0.5 s
 
@@ -72,13 +75,16 @@ def bench_speech_decision(args: argparse.Namespace, tracks: int = 4, audio_s: fl
     seconds (process time) per second of audio = the share of one core it takes."""
     from acousticdiffusion.recognizer.backends.embedded.silero import SileroVad
     from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint
-    from acousticdiffusion.recognizer.interface import default_checkpoint_dir, track_head
+    from acousticdiffusion.recognizer.interface import track_head
     from acousticdiffusion.recognizer.track_speech import TrackVad
+    from acousticdiffusion.resources import resolve_model
 
-    ck = RecognizerCheckpoint.load(args.checkpoint or default_checkpoint_dir())
+    # the fast decision lives in the corpus-fitted checkpoint (the default one has no track head yet)
+    folder = Path(args.checkpoint) if args.checkpoint else resolve_model(FAST_DECISION_MODEL, "bench recognizer --checkpoint")
+    ck = RecognizerCheckpoint.load(folder)
     got = track_head(ck)
     if got is None:
-        raise SystemExit(f"{args.checkpoint or default_checkpoint_dir()}: no track speech head (refit with --corpus)")
+        raise SystemExit(f"{folder}: no track speech head (refit with --corpus)")
     head, spec, _ = got
     from acousticdiffusion.audiosynth.sounds import music
 
