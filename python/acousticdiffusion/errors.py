@@ -52,6 +52,11 @@ class ModelNotFoundError(FileNotFoundError):
     """A model reference names neither an existing folder nor a shipped model."""
 
 
+class OccupancyError(ValueError):
+    """An occupancy grid (JSON line, binary message or ROS 2 message) is malformed; the message names
+    the field and the value."""
+
+
 __all__ = [
     "CheckpointError",
     "ConfigError",
@@ -59,6 +64,7 @@ __all__ = [
     "FieldError",
     "LayoutError",
     "ModelNotFoundError",
+    "OccupancyError",
     "OdasBindError",
     "OdasConfigError",
     "OdasError",

@@ -188,9 +188,12 @@ def test_tick_clock_is_exact_integer_arithmetic() -> None:
 
 
 def test_layout_version_mismatch_is_a_clear_error() -> None:
-    with pytest.raises(L.LayoutError, match=r"layout version 'ad-windows-0'.*does not match.*ad-windows-1.*regenerate"):
+    with pytest.raises(L.LayoutError, match=r"layout version 'ad-windows-0'.*does not match.*ad-windows-2.*regenerate"):
         L.check_layout_version("ad-windows-0", "some/manifest.json")
     L.check_layout_version(L.LAYOUT_VERSION, "ok")
+    # a model of layout 1 (no occupancy array) runs on layout 2 windows; nothing else is compatible
+    assert L.model_layout_ok("ad-windows-1", L.LAYOUT_VERSION) and L.model_layout_ok("x", "x")
+    assert not L.model_layout_ok("ad-windows-0", L.LAYOUT_VERSION) and not L.model_layout_ok("ad-windows-2", "ad-windows-1")
 
 
 def test_serialized_messages_round_trip_through_the_online_parser() -> None:

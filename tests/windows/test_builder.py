@@ -21,3 +21,23 @@ def test_field_config_takes_the_layout_grid_and_every_window_setting() -> None:
     assert (fc.size, fc.resolution) == (L.BEV_SIZE, L.BEV_RESOLUTION)
     assert (fc.half_life_s, fc.kappa_max, fc.max_range) == (3.0, 90.0, 6.0)
     assert fc.clamp_min == FieldConfig().clamp_min  # what the window does not set keeps the field default
+
+
+def test_the_occupancy_channel_follows_the_grid_it_is_given() -> None:
+    import numpy as np
+    import pytest
+    from acousticdiffusion.occupancy.grid import OccupancyGrid
+    from acousticdiffusion.windows.assembler import TickObs
+    from acousticdiffusion.windows.builder import WindowBuilder
+
+    b = WindowBuilder(WindowConfig(), 0.5, 0.6)
+    b.apply(TickObs(1, 0.1, None, (), (1.0, 0.0, 0.0), {}))
+    assert b.window().arrays["occupancy"].sum() == 0.0 and b.window().grid is None  # no grid: free
+    d = np.zeros((4, 4), np.int8)
+    d[0, 0] = 100
+    g = OccupancyGrid(0.1, "odom", 0.1, (3.0, 0.0, 0.0), d)  # a cell 2.05 m ahead of the robot
+    b.set_occupancy(g)
+    w = b.window()
+    assert w.grid is g and np.argwhere(w.arrays["occupancy"]).tolist() == [[32, 32 + 8]]
+    with pytest.raises(ValueError, match="odom-frame"):
+        b.set_occupancy(OccupancyGrid(0.1, "base_link", 0.1, (0.0, 0.0, 0.0), d))

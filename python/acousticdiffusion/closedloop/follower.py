@@ -2,7 +2,8 @@
 
 The runtime publishes each path in the robot frame of the tick it planned at, together with the
 odometry pose of that tick; the follower anchors it in the odom frame with that pose, so a path keeps
-meaning the same place while the robot moves. An empty path (a hold) stops the robot.
+meaning the same place while the robot moves. An empty path (a hold, a stay) stops the robot; a
+rotate turns it in place.
 """
 
 from __future__ import annotations
@@ -49,15 +50,28 @@ class PathFollower:
         self.config = config or FollowerConfig()
         self.path: F64 = np.zeros((0, 2))
         self._progress = 0
+        self._turn_to: float | None = None
 
     def set_path(self, path_robot: npt.ArrayLike, pose: tuple[float, float, float]) -> None:
         """A new path (robot frame at ``pose``); an empty one holds the robot still."""
         self.path = to_odom(pose, path_robot)
         self._progress = 0
+        self._turn_to = None
+
+    def set_rotate(self, rotate_rad: float, pose: tuple[float, float, float]) -> None:
+        """Turn in place to ``rotate_rad`` (robot frame at ``pose``), then stand still."""
+        self.path = np.zeros((0, 2))
+        self._progress = 0
+        self._turn_to = wrap(pose[2] + rotate_rad)
 
     def command(self, pose: tuple[float, float, float]) -> tuple[float, float]:
         """(v, w) toward the lookahead point; (0, 0) on a hold or at the end of the path."""
         cfg = self.config
+        if self._turn_to is not None:
+            err = wrap(self._turn_to - pose[2])
+            if abs(err) < math.radians(3.0):
+                return 0.0, 0.0
+            return 0.0, max(-cfg.w_max, min(cfg.w_max, cfg.k_heading * err))
         if self.path.shape[0] == 0:
             return 0.0, 0.0
         x, y, yaw = pose

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from acousticdiffusion.expert.potential import ExpertConfig
+from acousticdiffusion.occupancy.lidar import LidarConfig
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.scenes.library import LibraryConfig
@@ -44,6 +45,7 @@ class SynthConfig:
     windows: WindowConfig = WindowConfig()
     odas: OdasConfig = OdasConfig()
     dataset: ShardConfig = ShardConfig()
+    lidar: LidarConfig = LidarConfig()
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SynthConfig:

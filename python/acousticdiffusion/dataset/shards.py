@@ -65,7 +65,7 @@ def make_window(cfg: SynthConfig, library: Library, seed: int, split: str, i: in
     scene_cfg = dataclasses.replace(cfg.scene, p_caller_silent_end=0.0) if split == "val" else cfg.scene
     scene = sample_scene(scene_cfg, counts, scene_seed(seed, split, i), i, recipe)
     ep = simulate_episode(scene, library, cfg.sim, cfg.expert, cfg.odas)
-    inputs = batch_inputs(ep, cfg.windows, cfg.odas, library.speech_threshold, library.beta)
+    inputs = batch_inputs(ep, cfg.windows, cfg.odas, library.speech_threshold, library.beta, cfg.lidar)
     arrays = dict(inputs.arrays)
     arrays.update(supervision(ep, inputs, cfg.expert))
     return arrays

@@ -14,6 +14,8 @@ import numpy as np
 
 from acousticdiffusion.dataset.episode import DISTRACTOR_INDEX, Episode
 from acousticdiffusion.expert.potential import ExpertConfig, preferred_target, scene_expert, to_robot_frame
+from acousticdiffusion.occupancy.grid import OccupancyGrid
+from acousticdiffusion.occupancy.lidar import LidarConfig, scan_grid
 from acousticdiffusion.odas.captures import parse_stream
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.windows import layout as L
@@ -21,7 +23,14 @@ from acousticdiffusion.windows.assembler import TickClock, assemble_batch
 from acousticdiffusion.windows.builder import WindowBuilder, WindowConfig, WindowInputs
 
 
-def batch_inputs(ep: Episode, wcfg: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float) -> WindowInputs:
+def lidar_grid(lidar: LidarConfig, ep: Episode, pose: tuple[float, float, float], t: float) -> OccupancyGrid:
+    """What the simulated 2-D lidar sees of the scene's obstacles from ``pose`` (odom frame)."""
+    circles = np.array([(o.x, o.y, o.radius) for o in ep.scene.obstacles], dtype=np.float64).reshape(-1, 3)
+    return scan_grid(lidar, pose, circles, t)
+
+
+def batch_inputs(ep: Episode, wcfg: WindowConfig, odas: OdasConfig, speech_threshold: float, beta: float,
+                 lidar: LidarConfig | None = None) -> WindowInputs:
     ssl = parse_stream(b"".join(ep.ssl_bytes), "ssl", odas)
     sst = parse_stream(b"".join(ep.sst_bytes), "sst", odas)
     errs = ssl.errors + sst.errors
@@ -31,6 +40,8 @@ def batch_inputs(ep: Episode, wcfg: WindowConfig, odas: OdasConfig, speech_thres
                            TickClock(odas.hop_size, int(odas.sample_rate)))
     b = WindowBuilder(wcfg, speech_threshold, beta)
     b.run(ticks)
+    if lidar is not None and b.pose is not None and b.tick_time is not None:
+        b.set_occupancy(lidar_grid(lidar, ep, b.pose, b.tick_time))
     return b.window()
 
 

@@ -21,6 +21,7 @@ from acousticdiffusion import _core
 from acousticdiffusion.angles import wrap
 from acousticdiffusion.dataset.config import SynthConfig
 from acousticdiffusion.metrics import windowed_error
+from acousticdiffusion.occupancy.lidar import scan_grid
 from acousticdiffusion.runtime.config import LoopConfig
 from acousticdiffusion.runtime.core import Plan, RuntimeCore
 from acousticdiffusion.runtime.planner import Planner
@@ -38,6 +39,8 @@ class TrialConfig:
     replan_period_s: float = 0.65
     chunk_hops: int = 5
     seed: int = 0
+    lidar_period_s: float = 0.1
+    """The simulated lidar publishes its grid this often (0: no grid: the robot is blind)."""
 
 
 @dataclasses.dataclass
@@ -52,6 +55,9 @@ class TrialResult:
     start_distance_m: float
     blocked_hops: int
     plans: list[Plan]
+    duration_s: float = 0.0
+    hop_s: float = 0.008
+    time_to_1m_s: float = math.nan
     last_bev: np.ndarray | None = None  # the last planning window's BEV stack (robot frame at last_pose)
     last_pose: tuple[float, float, float] | None = None
 
@@ -63,7 +69,32 @@ class TrialResult:
                 "windows": int(w.size), "windows_within_15deg": int((np.degrees(w) <= 15.0).sum()),
                 "compute_mean_ms": float(self.compute_ms.mean()) if self.compute_ms.size else float("nan"),
                 "final_distance_m": self.final_distance_m, "start_distance_m": self.start_distance_m,
-                "blocked_hops": self.blocked_hops}
+                "blocked_hops": self.blocked_hops, "pressed_pct": self.pressed_pct,
+                "bearing_change_median_deg": float(np.median(self.bearing_changes)) if self.bearing_changes.size else float("nan"),
+                "time_to_1m_s": self.time_to_1m_s,
+                "actions": {a: sum(p.action == a and not p.hold for p in self.plans) for a in ("path", "stay", "rotate")}}
+
+    @property
+    def pressed_pct(self) -> float:
+        """Share of the trial's time spent pushing into an obstacle (refused hops), percent."""
+        return 100.0 * self.blocked_hops * self.hop_s / self.duration_s if self.duration_s > 0 else float("nan")
+
+    @property
+    def bearing_changes(self) -> np.ndarray:
+        return bearing_changes_deg(self.plans)
+
+
+def end_bearing_odom(plan: Plan) -> float | None:
+    """Odom-frame bearing of a path's end point from the plan's pose (None: no path, or under 5 cm)."""
+    if plan.pose is None or plan.hold or plan.heading is None:
+        return None
+    return wrap(plan.pose[2] + plan.heading)
+
+
+def bearing_changes_deg(plans: list[Plan]) -> np.ndarray:
+    """|change| of the end-point bearing (odom frame) between successive plans that both hold a path."""
+    b = [end_bearing_odom(p) for p in plans]
+    return np.array([abs(math.degrees(wrap(b1 - b0))) for b0, b1 in zip(b, b[1:]) if b0 is not None and b1 is not None])
 
 
 def plan_error_deg(plan: Plan, caller_xy: tuple[float, float]) -> float:
@@ -92,7 +123,10 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
     loop = LoopConfig(replan_period_s=trial.replan_period_s, seed=trial.seed, replan_on_new_target=False,
                       min_replan_s=min(LoopConfig().min_replan_s, trial.replan_period_s))
     core = RuntimeCore(planner, loop=loop, windows=cfg.windows, odas=cfg.odas,
-                       speech_threshold=library.speech_threshold, beta=library.beta)
+                       speech_threshold=library.speech_threshold, beta=library.beta,
+                       max_age_s=1.0, obstacles_required=trial.lidar_period_s > 0)
+    circles = np.array([(o.x, o.y, o.radius) for o in scene.obstacles], dtype=np.float64).reshape(-1, 3)
+    next_scan = 0.0
     ex = cfg.expert
     follower = PathFollower(FollowerConfig(v_max=ex.v_max, w_max=ex.w_max))
     conf = cfg.odas.core_dict()
@@ -113,9 +147,16 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
                     new += core.push(SstObs.from_event(ev))
         for r in chunk.recognitions:
             core.push(r)
+        t_odas = float(chunk.timestamps[-1]) * hop_s
+        if trial.lidar_period_s > 0 and t_odas >= next_scan:
+            core.push(scan_grid(cfg.lidar, world.pose, circles, t_odas))
+            next_scan = t_odas + trial.lidar_period_s
         for p in new:
             plans.append(p)
-            follower.set_path(p.path, p.pose if p.pose is not None else world.pose)
+            if p.action == "rotate" and p.pose is not None:
+                follower.set_rotate(p.rotate_rad, p.pose)
+            else:
+                follower.set_path(p.path, p.pose if p.pose is not None else world.pose)
         poses.append((world.t, *world.pose))
         if on_chunk is not None:
             on_chunk(world)
@@ -123,9 +164,11 @@ def run_trial(scene: Scene, library: Library, cfg: SynthConfig, planner: Planner
     pa = np.asarray(poses)
     d = np.hypot(pa[:, 1] - caller[0], pa[:, 2] - caller[1])
     lw = core.last_window
+    near = np.nonzero(d <= 1.0)[0]
     return TrialResult(planner.name, scene.index, np.array([p.t for p in live], dtype=float),
                        np.array([plan_error_deg(p, caller) for p in live]), np.array([compute_ms(p) for p in live]),
-                       pa, float(d[-1]), float(d[0]), world.blocked_hops, plans,
+                       pa, float(d[-1]), float(d[0]), world.blocked_hops, plans, world.t, hop_s,
+                       float(pa[near[0], 0]) if near.size else math.nan,
                        None if lw is None else lw.arrays["bev"], None if lw is None else lw.pose)
 
 
@@ -147,7 +190,11 @@ def table5(results: dict[str, list[TrialResult]]) -> dict[str, Any]:
                      "median_replan_period_ms": float(np.median(periods) * 1e3) if periods.size else float("nan"),
                      "final_distance_mean_m": float(fd.mean()), "final_distance_median_m": float(np.median(fd)),
                      "start_distance_mean_m": float(np.mean([t.start_distance_m for t in trials])),
-                     "blocked_hops": int(sum(t.blocked_hops for t in trials))}
+                     "blocked_hops": int(sum(t.blocked_hops for t in trials)),
+                     "pressed_pct": float(np.mean([t.pressed_pct for t in trials])),
+                     "bearing_change_median_deg": float(np.median(np.concatenate([t.bearing_changes for t in trials])))
+                     if any(t.bearing_changes.size for t in trials) else float("nan"),
+                     "final_distance_per_trial": [float(x) for x in fd]}
     return out
 
 

@@ -75,12 +75,12 @@ def train_policy(data: PathLike, out: PathLike, val: PathLike | None = None, pol
     validate, val_arrays = None, None
     if val is not None:
         _, vwin = load_dataset(val)
-        val_arrays = policy_inputs(vwin)
+        val_arrays = policy_inputs(vwin, pcfg.occupancy)
         validate = sampling_validator(val_arrays, vwin["has_caller"], tcfg.val_windows)
     meta = {"recognizer_backend": manifest.get("recognizer_backend"), "layout_version": manifest.get("layout_version"),
             "train_data": {"windows": manifest.get("windows"), "seed": manifest.get("seed"),
                            "config_hash": manifest.get("config_hash")}}
-    return train_loop(policy_inputs(windows), val_arrays, out, pcfg, tcfg, resume=resume, validate=validate,
+    return train_loop(policy_inputs(windows, pcfg.occupancy), val_arrays, out, pcfg, tcfg, resume=resume, validate=validate,
                       extra_meta=meta, progress=progress)
 
 

@@ -20,6 +20,9 @@ class PolicyConfig:
     ego_dim: int = L.EGO_HISTORY * L.EGO_POSE_FEATURES + L.READOUT_SHAPE[0] * L.READOUT_SHAPE[1]
     """Pose history (flattened) followed by the field readouts (flattened)."""
     latent_dim: int = L.LATENT_DIM
+    occupancy: bool = False
+    """Reads the window's ``occupancy`` array as one more BEV channel (then ``bev_channels`` is
+    ``BEV_CHANNELS + 1``). False for the paper's blind policy (and every model made before it existed)."""
     horizon: int = L.TRAJ_STEPS
     action_dim: int = L.TRAJ_DIMS
     # --- encoders ---
@@ -57,6 +60,10 @@ class PolicyConfig:
             raise ConfigError(f"policy config: `beta_schedule` = {self.beta_schedule!r}: only 'squaredcos_cap_v2' is implemented")
         if self.inference_steps > self.train_timesteps:
             raise ConfigError(f"policy config: `inference_steps` = {self.inference_steps} exceeds train_timesteps")
+        want = L.BEV_CHANNELS + (1 if self.occupancy else 0)
+        if self.bev_channels != want:
+            raise ConfigError(f"policy config: `bev_channels` = {self.bev_channels} must be {want} with "
+                              f"`occupancy` = {str(self.occupancy).lower()}")
         if self.kernel_size % 2 == 0:
             raise ConfigError(f"policy config: `kernel_size` = {self.kernel_size} must be odd")
         if self.bev_size % 8:

@@ -19,15 +19,22 @@ from acousticdiffusion.policy.normalize import RangeNormalizer
 INPUT_KEYS = ("bev", "doa", "ego", "latent")
 
 
-def policy_inputs(windows: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def policy_inputs(windows: dict[str, np.ndarray], occupancy: bool = False) -> dict[str, np.ndarray]:
     """Window-layout arrays (docs/windows.md) -> the policy's inputs and targets.
 
     ``ego`` = flattened pose history followed by the flattened field readouts; the latent is
-    zeroed where ``latent_mask`` is 0.
+    zeroed where ``latent_mask`` is 0; with ``occupancy`` the window's occupancy channel is appended
+    to the BEV stack (a policy that reads it: ``PolicyConfig.occupancy``).
     """
     n = windows["bev"].shape[0]
+    bev = windows["bev"].astype(np.float32, copy=False)
+    if occupancy:
+        if "occupancy" not in windows:
+            raise ValueError("the policy reads the occupancy channel but the windows have no `occupancy` array "
+                             "(data made before layout ad-windows-2: regenerate it with acousticdiffusion synth)")
+        bev = np.concatenate([bev, windows["occupancy"].astype(np.float32, copy=False)[:, None]], axis=1)
     out = {
-        "bev": windows["bev"].astype(np.float32, copy=False),
+        "bev": bev,
         "doa": windows["doa"].astype(np.float32, copy=False),
         "ego": np.concatenate([windows["ego_pose"].reshape(n, -1), windows["readout"].reshape(n, -1)], axis=1)
         .astype(np.float32),

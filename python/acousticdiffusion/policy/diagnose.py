@@ -60,7 +60,7 @@ def diagnose(backend: Backend, cfg: Any, stats: Any, windows: dict[str, np.ndarr
     w = {k: v[caller] for k, v in windows.items()}
     pos = w["caller_pos"]
     ends = np.stack([end_bearings(sample_split(backend, cfg, stats, w, seed)) for seed in seeds])  # (S, N)
-    ins = policy_inputs(w)
+    ins = policy_inputs(w, cfg.occupancy)
     _, source = backend.condition(ins["bev"], ins["doa"], stats.normalize_ego(ins["ego"]), ins["latent"])  # no noise
     dev_model = np.stack([signed_deviation(e, pos) for e in ends])
     dev_expert = signed_deviation(end_bearings(w["target"]), pos)

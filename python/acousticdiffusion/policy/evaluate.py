@@ -20,7 +20,7 @@ from acousticdiffusion.windows import layout as L
 def sample_split(backend: Backend, cfg: Any, stats: Any, windows: dict[str, np.ndarray], seed: int,
                  batch: int = 64) -> np.ndarray:
     """(N, horizon, 2) sampled paths for every window, one seed."""
-    inputs = policy_inputs(windows)
+    inputs = policy_inputs(windows, cfg.occupancy)
     rng = np.random.default_rng(seed)
     out = []
     for i in range(0, inputs["bev"].shape[0], batch):

@@ -11,6 +11,7 @@ from acousticdiffusion.errors import PolicyMismatchError
 from acousticdiffusion.onnx_session import cpu_session
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
+from acousticdiffusion.windows.layout import model_layout_ok
 
 log = logging.getLogger(__name__)
 
@@ -31,12 +32,15 @@ class OnnxPolicy:
         self.meta = json.loads(meta_path.read_text())
         if self.meta.get("format") != MODEL_FORMAT:
             raise PolicyMismatchError(f"{meta_path}: format {self.meta.get('format')!r}, expected {MODEL_FORMAT!r}")
+        self.cfg = PolicyConfig.from_dict(self.meta["policy"])
+        self.reads_occupancy = self.cfg.occupancy
         for key, want in (expect or {}).items():
             got = self.meta.get(key)
+            if key == "layout_version" and model_layout_ok(got, want):
+                continue
             if got != want:
                 raise PolicyMismatchError(f"{meta_path}: the policy was trained with {key} = {got!r}, "
                                           f"but this runtime uses {want!r}")
-        self.cfg = PolicyConfig.from_dict(self.meta["policy"])
         self.stats = Stats.from_dict(self.meta["stats"])
         self.encoder = cpu_session(folder / ENCODER_FILE, threads)
         self.denoiser = cpu_session(folder / DENOISER_FILE, threads)

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
-from acousticdiffusion.policy.schedule import ddim_sample
+from acousticdiffusion.policy.schedule import alphas_cumprod, ddim_sample, ddim_step, ddim_timesteps
 
 F32 = np.float32
 
@@ -40,3 +40,51 @@ def sample_paths(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.Arr
 
     x = ddim_sample(denoise, noise, cfg.train_timesteps, steps or cfg.inference_steps, cfg.prediction, cfg.clip_sample)
     return stats.traj.unnormalize(x), source.astype(F32)
+
+
+def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.ArrayLike, doa: npt.ArrayLike,
+                      ego: npt.ArrayLike, latent: npt.ArrayLike, k: int, rng: np.random.Generator,
+                      warm: npt.ArrayLike | None = None, warm_t: int = 50, prefix: npt.ArrayLike | None = None,
+                      steps: int | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """``k`` paths (k, horizon, 2) in metres for one window (inputs with a leading axis of 1): one encoder
+    call, then one batched denoiser call per DDIM step; and the learned source position (2,).
+
+    ``warm`` (horizon, 2), metres: a warm start (SDEdit): every candidate starts from ``warm`` noised to
+    timestep ``warm_t`` (its own noise) and runs the DDIM steps at or below it. ``prefix`` (P, 2),
+    metres: inpainting: after every step the first P waypoints are replaced by ``prefix`` noised to the
+    step's level (exactly ``prefix`` after the last step)."""
+    if k < 1:
+        raise ValueError(f"k = {k}: at least one candidate")
+    bev = np.asarray(bev, F32)
+    if bev.shape[0] != 1:
+        raise ValueError(f"sample_candidates takes one window, got a batch of {bev.shape[0]}")
+    cond, source = backend.condition(bev, np.asarray(doa, F32), stats.normalize_ego(ego), np.asarray(latent, F32))
+    condk = np.repeat(cond, k, axis=0)
+    n_steps = steps or cfg.inference_steps
+    acp = alphas_cumprod(cfg.train_timesteps)
+    ts = ddim_timesteps(cfg.train_timesteps, n_steps)
+    noise = rng.standard_normal((k, cfg.horizon, cfg.action_dim)).astype(F32)
+    x = noise
+    if warm is not None:
+        if not 0 <= warm_t < cfg.train_timesteps:
+            raise ValueError(f"warm_t = {warm_t} must be in 0..{cfg.train_timesteps - 1}")
+        ts = ts[ts <= warm_t]
+        x0 = stats.traj.normalize(np.asarray(warm, F32).reshape(1, cfg.horizon, cfg.action_dim))
+        a = acp[ts[0]]
+        x = (np.sqrt(a) * x0 + np.sqrt(F32(1.0) - a) * noise).astype(F32)
+    pre = None
+    if prefix is not None:
+        p = np.asarray(prefix, F32).reshape(-1, cfg.action_dim)
+        if 0 < p.shape[0] < cfg.horizon:
+            full = np.zeros((1, cfg.horizon, cfg.action_dim), F32)
+            full[0, :p.shape[0]] = p
+            pre = (stats.traj.normalize(full)[:, :p.shape[0]], p.shape[0])
+    ratio = cfg.train_timesteps // n_steps
+    for t in ts:
+        out = backend.denoise(x, np.asarray([int(t)], dtype=np.int64), condk)
+        x = ddim_step(out, int(t), x, acp, cfg.train_timesteps, n_steps, cfg.prediction, cfg.clip_sample)
+        if pre is not None:
+            prev_t = int(t) - ratio
+            a_prev = acp[prev_t] if prev_t >= 0 else F32(1.0)
+            x[:, :pre[1]] = np.sqrt(a_prev) * pre[0] + np.sqrt(F32(1.0) - a_prev) * noise[:, :pre[1]]
+    return stats.traj.unnormalize(x), source[0].astype(F32)

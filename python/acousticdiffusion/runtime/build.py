@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 from acousticdiffusion.recognizer.config import RecognizerConfig
 from acousticdiffusion.resources import resolve_model
+from acousticdiffusion.runtime.candidates import CandidatePlanner
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import RuntimeCore
 from acousticdiffusion.runtime.planner import Planner, PolicyPlanner
@@ -23,15 +25,19 @@ def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
     return RecognitionStage(rec, cfg.runtime.recognizer_hop_s)
 
 
-def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> PolicyPlanner:
+def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> Planner:
     folder = resolve_model(cfg.runtime.policy, "[runtime] policy")
     policy = OnnxPolicy(folder, threads=cfg.runtime.policy_threads,
                         expect={"recognizer_backend": recognizer_backend, "layout_version": LAYOUT_VERSION})
     log.info("policy %s (step %s, %s prediction)", folder, policy.meta.get("step"), policy.cfg.prediction)
-    return PolicyPlanner(policy, align=cfg.runtime.align)
+    if not cfg.candidates.enabled:
+        return PolicyPlanner(policy, align=cfg.runtime.align)
+    return CandidatePlanner(policy, dataclasses.replace(cfg.candidates, align=cfg.runtime.align),
+                            robot_radius_m=cfg.obstacles.robot_radius_m)
 
 
 def build_core(cfg: RuntimeConfig, stage: RecognitionStage, planner: Planner | None = None) -> RuntimeCore:
     planner = planner or load_policy_planner(cfg, stage.recognizer.backend.name)
     return RuntimeCore(planner, loop=cfg.runtime, windows=cfg.windows, odas=cfg.odas,
-                       speech_threshold=stage.speech_threshold, beta=stage.beta)
+                       speech_threshold=stage.speech_threshold, beta=stage.beta,
+                       max_age_s=cfg.obstacles.max_age_s, obstacles_required=cfg.obstacles.required)

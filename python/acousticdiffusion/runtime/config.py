@@ -2,7 +2,8 @@
 
 ``[runtime]`` models, threads, replanning and staleness limits, the run log; ``[odometry]`` where
 odometry comes from; ``[publish]`` where paths go; ``[odas_listener]`` the ports ODAS connects to;
-``[odas]`` the array extrinsic and flag thresholds; ``[windows]`` the belief field of the window.
+``[odas]`` the array extrinsic and flag thresholds; ``[windows]`` the belief field of the window;
+``[obstacles]`` the local occupancy grid; ``[candidates]`` how a path is chosen among sampled ones.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+from acousticdiffusion.runtime.candidates import CandidateConfig
 from acousticdiffusion.tomlconfig import ConfigError, load_tables
 from acousticdiffusion.windows.builder import WindowConfig
 
@@ -48,6 +50,24 @@ def bind_error(table: str, host: str, port: int, exc: OSError) -> ConfigError:
     if isinstance(exc, socket.gaierror) or exc.errno == errno.EADDRNOTAVAIL:
         return ConfigError(f"[{table}] `host` = {host!r}: cannot listen there ({exc.strerror or exc})")
     return ConfigError(f"[{table}] `port` = {port}: cannot listen on {host}:{port} ({exc.strerror or exc})")
+
+
+def listen_socket(table: str, transport: str, host: str, port: int, backlog: int) -> socket.socket:
+    """A bound input socket (UDP, or a listening TCP one), 0.1 s timeout; a port or host that cannot be
+    bound is a ``ConfigError`` naming the table's key."""
+    kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
+    sock = socket.socket(socket.AF_INET, kind)
+    if transport == "tcp":  # (for UDP it would let a second runtime share the port silently)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise bind_error(table, host, port, exc) from None
+    sock.settimeout(0.1)
+    if transport == "tcp":
+        sock.listen(backlog)
+    return sock
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,6 +164,43 @@ class PublishConfig:
             raise ConfigError("[publish] `port` = 0: UDP paths are sent to this port; give the receiver's port")
 
 
+OBSTACLE_TRANSPORTS = ("none", "udp", "tcp", "ros2")
+
+
+@dataclasses.dataclass(frozen=True)
+class ObstacleConfig:
+    """TOML ``[obstacles]``: the local occupancy grid (docs/runtime.md "Obstacles in"): JSON lines or the
+    binary message of ``occupancy.wire`` over UDP (datagrams to host:port) or TCP (the runtime listens),
+    or nav_msgs/OccupancyGrid over ROS 2; ``none``: no grid, space is free."""
+
+    transport: str = "none"
+    host: str = "127.0.0.1"
+    port: int = 9102
+    topic: str = "/local_costmap/occupancy"
+    max_message_bytes: int = 1 << 22
+    """A longer JSON line or datagram is dropped unread (an 80 x 80 binary grid is 6.4 kB)."""
+    max_age_s: float = 1.0
+    """A grid older than this (from its arrival) is stale: the robot holds until a fresh one comes."""
+    robot_radius_m: float = 0.25
+    """Candidate paths passing closer than this to an occupied cell are rejected."""
+
+    def __post_init__(self) -> None:
+        if self.transport not in OBSTACLE_TRANSPORTS:
+            raise ConfigError(f"[obstacles] `transport` = {self.transport!r}: must be one of {OBSTACLE_TRANSPORTS}")
+        check_host("obstacles", self.host)
+        check_port("obstacles", "port", self.port)
+        if isinstance(self.max_message_bytes, bool) or not isinstance(self.max_message_bytes, int) \
+                or not 64 <= self.max_message_bytes <= 1 << 24:
+            raise ConfigError(f"[obstacles] `max_message_bytes` = {self.max_message_bytes!r}: must be an integer "
+                              "in 64..16777216")
+        _positive("obstacles", self, "max_age_s", "robot_radius_m")
+
+    @property
+    def required(self) -> bool:
+        """A grid source is configured: plan only with a fresh grid."""
+        return self.transport != "none"
+
+
 @dataclasses.dataclass(frozen=True)
 class RuntimeConfig:
     runtime: LoopConfig = LoopConfig()
@@ -152,6 +209,8 @@ class RuntimeConfig:
     odas_listener: ListenerSettings = ListenerSettings()
     odas: OdasConfig = OdasConfig()
     windows: WindowConfig = WindowConfig()
+    obstacles: ObstacleConfig = ObstacleConfig()
+    candidates: CandidateConfig = CandidateConfig()
 
     def __post_init__(self) -> None:
         for key in ("ssl_port", "sst_port"):

@@ -1,7 +1,7 @@
 """The deterministic runtime loop: observations in (ODAS time base), plans out.
 
 ``RuntimeCore.push(obs)`` takes one input (``SslObs``, ``SstObs``, ``OdomObs``, ``RecognitionObs``,
-``Health`` or ``TrackReset``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
+``Health``, ``TrackReset`` or ``OccupancyGrid``), feeds it to the shared window builder (10 Hz ticks, at most the latest observation per
 track per tick) and, when the newest tick is at least ``replan_period_s`` after the last plan (or
 ``min_replan_s`` after it when the preferred ATTRACT track has changed to another one), builds the
 window, asks the planner for a path and returns the ``Plan``. ``Health(ok=False)`` returns a hold
@@ -26,7 +26,9 @@ from acousticdiffusion.field import ATTRACT, READOUT_FIELDS
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.policy.align import path_heading
 from acousticdiffusion.runtime.config import LoopConfig
+from acousticdiffusion.occupancy.grid import OccupancyGrid
 from acousticdiffusion.runtime.continuity import TrackContinuity
+from acousticdiffusion.runtime.obstacles import ObstacleState
 from acousticdiffusion.runtime.planner import Planner
 from acousticdiffusion.windows.builder import WindowConfig, WindowInputs
 from acousticdiffusion.odas.observations import SslObs, SstObs
@@ -51,7 +53,7 @@ class TrackReset:
     reason: str = "ODAS restarted"
 
 
-Input = Union[SslObs, SstObs, OdomObs, RecognitionObs, Health, TrackReset]
+Input = Union[SslObs, SstObs, OdomObs, RecognitionObs, Health, TrackReset, OccupancyGrid]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +82,9 @@ class Plan:
     source: tuple[float, float] | None = None
     aligned_rad: float = 0.0
     stages_ms: dict[str, float] = dataclasses.field(default_factory=dict)
+    action: str = "path"
+    """``path``, or with an empty path: ``stay`` (no caller) or ``rotate`` (turn in place to ``rotate_rad``)."""
+    rotate_rad: float = 0.0
 
     @property
     def heading(self) -> float | None:
@@ -88,12 +93,12 @@ class Plan:
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "type": "hold" if self.hold else "path", "seq": self.seq, "k": self.k, "t": self.t,
+            "type": "hold" if self.hold else self.action, "seq": self.seq, "k": self.k, "t": self.t,
             "pose": list(self.pose) if self.pose else None, "planner": self.planner, "reason": self.reason,
             "dt": 0.1, "path": self.path.astype(np.float64).tolist(), "preferred_track": self.preferred_track,
             "field": dataclasses.asdict(self.field) if self.field else None,
             "source": list(self.source) if self.source else None, "aligned_rad": self.aligned_rad,
-            "stages_ms": self.stages_ms,
+            "stages_ms": self.stages_ms, **({"rotate_rad": self.rotate_rad} if self.action == "rotate" else {}),
         }
 
 
@@ -111,7 +116,7 @@ class RuntimeCore:
     and ``beta`` turn recognitions into roles."""
 
     def __init__(self, planner: Planner, *, loop: LoopConfig, windows: WindowConfig, odas: OdasConfig,
-                 speech_threshold: float, beta: float) -> None:
+                 speech_threshold: float, beta: float, max_age_s: float = 1.0, obstacles_required: bool = False) -> None:
         self.loop = loop
         self.planner = planner
         self.min_replan_s = loop.min_replan_s if loop.replan_on_new_target else None
@@ -124,6 +129,7 @@ class RuntimeCore:
         self._applied_before = 0
         self.last_window: WindowInputs | None = None
         self.last_apply_ms = 0.0
+        self.obstacles = ObstacleState(max_age_s, obstacles_required)
         self.continuity = TrackContinuity(math.radians(loop.inherit_within_deg), loop.inherit_for_s,
                                           odas.hop_size / odas.sample_rate)
 
@@ -153,6 +159,9 @@ class RuntimeCore:
             return []
         elif isinstance(obs, Health):
             return self._health(obs)
+        elif isinstance(obs, OccupancyGrid):
+            self.online.set_occupancy(self.obstacles.push(obs, self.online.odom))
+            return []
         elif isinstance(obs, TrackReset):
             self.online.forget_recognitions()
             self.continuity.reset()
@@ -197,6 +206,15 @@ class RuntimeCore:
         assert t is not None
         if self._last_plan_t is not None and t < self._last_plan_t + self._period() - 1e-9:
             return []
+        stale = self.obstacles.hold_reason(t)
+        if stale is not None:
+            self.online.set_occupancy(None)
+            self._last_plan_t = t
+            w = self.last_window
+            plan = Plan(self.seq, None, t, w.pose if w else None,  # at this tick (the last window's pose)
+                        np.zeros((0, 2), np.float32), True, stale, self.planner.name)
+            self.seq += 1
+            return [plan]
         t0 = time.perf_counter()
         w = self.online.window()
         t1 = time.perf_counter()
@@ -205,7 +223,7 @@ class RuntimeCore:
                   "plan": (time.perf_counter() - t1) * 1e3}
         self.last_window = w
         self._last_plan_t = t
-        plan = Plan(self.seq, w.k, w.t, w.pose, res.path, False, "", self.planner.name, w.preferred_track,
-                    field_estimate(w), res.source, res.aligned_rad, stages)
+        plan = Plan(self.seq, w.k, w.t, w.pose, res.path, False, res.reason, self.planner.name, w.preferred_track,
+                    field_estimate(w), res.source, res.aligned_rad, stages, res.action, res.rotate_rad)
         self.seq += 1
         return [plan]

@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from acousticdiffusion.runtime.config import OdometryConfig, bind_error
+from acousticdiffusion.runtime.config import OdometryConfig, listen_socket
 from acousticdiffusion.runtime.queues import drain
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
 
@@ -166,18 +166,7 @@ class OdometryFeed:
         self._stop = threading.Event()
         self.bad = RateLimitedLog(log, every_s=10.0, burst=3)
         self.policy = SenderPolicy(cfg.sender_timeout_s)
-        kind = socket.SOCK_DGRAM if cfg.transport == "udp" else socket.SOCK_STREAM
-        self._sock = socket.socket(socket.AF_INET, kind)
-        if cfg.transport == "tcp":  # (for UDP it would let a second runtime share the port silently)
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self._sock.bind((cfg.host, cfg.port))
-        except OSError as exc:
-            self._sock.close()
-            raise bind_error("odometry", cfg.host, cfg.port, exc) from None
-        self._sock.settimeout(0.1)
-        if cfg.transport == "tcp":
-            self._sock.listen(MAX_TCP_SENDERS)
+        self._sock = listen_socket("odometry", cfg.transport, cfg.host, cfg.port, MAX_TCP_SENDERS)
         self.port = self._sock.getsockname()[1]
         self._thread = threading.Thread(target=self._udp if cfg.transport == "udp" else self._tcp, name="odometry", daemon=True)
         self._thread.start()

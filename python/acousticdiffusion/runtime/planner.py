@@ -30,6 +30,14 @@ class PlannerResult:
     source: tuple[float, float] | None  # the planner's estimate of the target position (robot frame)
     aligned_rad: float  # rotation applied by heading alignment (0 when none)
     stages_ms: dict[str, float]
+    action: str = "path"
+    """``path``; ``stay`` (no caller: stand still) or ``rotate`` (turn in place to ``rotate_rad``, robot
+    frame) with an empty path and the ``reason``."""
+    rotate_rad: float = 0.0
+    reason: str = ""
+    candidates: int = 1
+    rejected: int = 0
+    """Candidates drawn / rejected for passing too close to an obstacle."""
 
 
 class Planner(Protocol):
@@ -45,7 +53,7 @@ def attraction_posterior(tracks: tuple[TrackView, ...]) -> npt.NDArray[np.float6
     return pref / total if total > 0 else np.zeros_like(pref)
 
 
-class _TimedBackend:
+class TimedBackend:
     """Wraps a policy backend and adds up the time spent in its encoder and denoiser calls."""
 
     def __init__(self, backend: OnnxPolicy) -> None:
@@ -79,9 +87,9 @@ class PolicyPlanner:
         self.gate_rad = gate_rad
 
     def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
-        timed = _TimedBackend(self.policy)
+        timed = TimedBackend(self.policy)
         t0 = time.perf_counter()
-        ins = policy_inputs({k: np.asarray(v)[None] for k, v in window.arrays.items()})
+        ins = policy_inputs({k: np.asarray(v)[None] for k, v in window.arrays.items()}, self.policy.cfg.occupancy)
         paths, source = sample_paths(timed, self.policy.cfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
                                      ins["latent"], rng)
         t1 = time.perf_counter()

@@ -1,7 +1,7 @@
 """The run log: every input the runtime core consumed and every plan it made, replayable bit for bit.
 
 A run folder holds ``meta.json`` (config, models, versions; written atomically at start), ``inputs.jsonl``
-(one core input per line, in the order the core consumed it: ssl, sst, odom, rec, health, reset), ``plans.jsonl`` (one plan per line),
+(one core input per line, in the order the core consumed it: ssl, sst, odom, rec, health, reset, grid), ``plans.jsonl`` (one plan per line),
 ``separated.raw`` (the separated audio as received, ODAS's format, when recorded) and, at the end,
 ``latency.json``. JSON floats are written with ``repr`` and read back exactly; float32 arrays
 (latents) round-trip through float64 exactly. Lines are flushed at least every ``flush_s`` seconds,
@@ -21,6 +21,8 @@ from typing import Any, BinaryIO, TextIO
 import numpy as np
 
 from acousticdiffusion import atomic
+from acousticdiffusion.occupancy.grid import OccupancyGrid
+from acousticdiffusion.occupancy.wire import decode_json, encode_json
 from acousticdiffusion.runtime.core import Health, Input, TrackReset
 from acousticdiffusion.odas.observations import SslObs, SstObs
 from acousticdiffusion.windows.observations import OdomObs, RecognitionObs
@@ -40,6 +42,8 @@ def _logged_fields(cls: type) -> list[dataclasses.Field[Any]]:
 
 
 def encode_input(obs: Input) -> dict[str, Any]:
+    if isinstance(obs, OccupancyGrid):
+        return {"type": "grid", "line": encode_json(obs, b64=True)}  # exact: float64 repr, int8 bytes
     kind = _KINDS.get(type(obs))
     if kind is None:
         raise TypeError(f"not a runtime input: {type(obs).__name__}")
@@ -53,6 +57,8 @@ def encode_input(obs: Input) -> dict[str, Any]:
 def decode_input(d: dict[str, Any]) -> Input:
     d = dict(d)
     kind = d.pop("type", None)
+    if kind == "grid":
+        return decode_json(d["line"])
     cls = _TYPES.get(kind)  # type: ignore[arg-type]
     if cls is None:
         raise ValueError(f"run log: unknown input type {kind!r}")

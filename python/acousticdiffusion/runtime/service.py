@@ -42,6 +42,7 @@ from acousticdiffusion.resources import resolve_model
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
 from acousticdiffusion.runtime.latency import LatencyStats
+from acousticdiffusion.runtime.obstacles import open_obstacle_feed, stamped_grids
 from acousticdiffusion.runtime.odometry import OdometryFeed, OdomSample
 from acousticdiffusion.runtime.publish import PathPublisher
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
@@ -110,6 +111,7 @@ class RuntimeService:
         self.link: OdasLink | None = None
         self.worker: RecognitionWorker | None = None
         self.runlog: RunLog | None = None
+        self.obstacles: Any = None
         try:
             # The sockets first: a port that cannot be bound is an error before the models load.
             if cfg.odometry.transport == "ros2" or cfg.publish.transport == "ros2":
@@ -118,6 +120,7 @@ class RuntimeService:
                 self._ros = Ros2Bridge(cfg.odometry.topic, cfg.publish.topic, cfg.publish.frame_id)
             self.odometry = self._ros if cfg.odometry.transport == "ros2" else OdometryFeed(cfg.odometry)  # type: ignore[assignment]
             self.publisher = self._ros if cfg.publish.transport == "ros2" else PathPublisher(cfg.publish)  # type: ignore[assignment]
+            self.obstacles = open_obstacle_feed(cfg.obstacles)
             self.link = OdasLink(cfg.odas_listener, cfg.odas)
             self._streams = [s for s in USED_STREAMS if self.link.ports().get(s) is not None]
             log.info("loading the recognizer and the policy")
@@ -159,6 +162,9 @@ class RuntimeService:
         bad = dict(self.bad.counts)
         if isinstance(odometry_bad, RateLimitedLog):
             bad.update({f"odometry {k}": v for k, v in odometry_bad.counts.items()})
+        obstacles_bad = getattr(self.obstacles, "bad", None)
+        if isinstance(obstacles_bad, RateLimitedLog):
+            bad.update({f"obstacles {k}": v for k, v in obstacles_bad.counts.items()})
         return {"stages": self.latency.summary(), "recognizer": w.latency.summary() if w else {},
                 "recognizer_dropped": w.dropped if w else 0, "plans": len(self.plans), "errors": self.errors,
                 "odas_restarts": self.timebase.restarts, "bad_inputs": bad}
@@ -371,6 +377,7 @@ class RuntimeService:
                     else:
                         self._guard(type(item).__name__, self._on_event, item, _arrival(item, time.monotonic()))
                 self._guard("odometry", self._pending_odometry)
+                self._guard("obstacles", lambda: [self._push(g) for g in stamped_grids(self.obstacles, self.timebase)])
                 self._guard("recognitions", self._recognitions)
                 now = time.monotonic()
                 self._guard("audio", self._audio_arrival, now)
@@ -399,7 +406,7 @@ class RuntimeService:
         """Stop every part that was started (also after a failed start); idempotent."""
         summary = self.latency_summary() if self.runlog is not None else None
         parts: list[Any] = []
-        for part in (self.worker, self.link, self.odometry, self.publisher):
+        for part in (self.worker, self.link, self.odometry, self.publisher, self.obstacles):
             if part is not None and all(part is not q for q in parts):
                 parts.append(part)
         for part in parts:

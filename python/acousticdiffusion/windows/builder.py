@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from acousticdiffusion.angles import wrap
 from acousticdiffusion.field import ATTRACT, NEUTRAL, FieldConfig
+from acousticdiffusion.occupancy.grid import OccupancyGrid, robot_centric
 from acousticdiffusion.recognizer.roles import Role, assign_roles
 from acousticdiffusion.tomlconfig import load
 from acousticdiffusion.windows import layout as L
@@ -74,6 +75,8 @@ class WindowInputs:
     arrays: dict[str, np.ndarray]
     preferred_track: int | None
     tracks: tuple[TrackView, ...] = ()
+    grid: OccupancyGrid | None = None
+    """The odom-frame occupancy grid the ``occupancy`` array was rendered from (None: no grid, free)."""
 
 
 def _rel(p0: tuple[float, float, float], p1: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -98,6 +101,7 @@ class WindowBuilder:
         self._latent: F32 | None = None
         self._preferred: int | None = None
         self._views: tuple[TrackView, ...] = ()
+        self._grid: OccupancyGrid | None = None
 
     @property
     def ticks(self) -> int:
@@ -107,6 +111,17 @@ class WindowBuilder:
     def tick_time(self) -> float | None:
         """ODAS time of the newest applied tick (None before the first)."""
         return self._t if self._k is not None else None
+
+    @property
+    def pose(self) -> tuple[float, float, float] | None:
+        """Odom pose of the newest applied tick (None before the first)."""
+        return self._pose
+
+    def set_occupancy(self, grid: OccupancyGrid | None) -> None:
+        """The local occupancy grid the next windows render (odom frame; None: no grid, space is free)."""
+        if grid is not None and grid.frame != "odom":
+            raise ValueError(f"the window builder takes odom-frame grids, got frame {grid.frame!r}")
+        self._grid = grid
 
     @property
     def preferred_track(self) -> int | None:
@@ -200,9 +215,10 @@ class WindowBuilder:
             "readout": np.asarray(f.readout_array(), dtype=np.float32),
             "latent": self._latent.copy() if self._latent is not None else np.zeros(L.LATENT_DIM, dtype=np.float32),
             "latent_mask": np.float32(1.0 if self._latent is not None else 0.0),
+            "occupancy": robot_centric(self._grid, self._pose, L.BEV_SIZE, L.BEV_RESOLUTION),
         }
         for name, arr in arrays.items():
             shape, dtype = L.ARRAYS[name]
             if np.shape(arr) != shape:
                 raise AssertionError(f"window array {name} has shape {np.shape(arr)}, layout says {shape}")
-        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred, self._views)
+        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred, self._views, self._grid)

@@ -12,7 +12,10 @@ import math
 
 from acousticdiffusion.errors import LayoutError
 
-LAYOUT_VERSION = "ad-windows-1"
+LAYOUT_VERSION = "ad-windows-2"
+COMPATIBLE_LAYOUTS = ("ad-windows-1",)
+"""Older layouts whose arrays are a subset of this one, unchanged: ad-windows-1 had no ``occupancy``
+array. A model made with one of them (one that does not read ``occupancy``) runs on this layout."""
 
 # --- BEV stack [BEV_CHANNELS, BEV_SIZE, BEV_SIZE] float32 -----------------------------------------
 BEV_SIZE = 64
@@ -25,6 +28,11 @@ BEV_CHANNEL_NAMES = (
 )
 BEV_LOGODDS_SCALE = 20.0
 """Field channels are ``clip((L - max(L_c)) / BEV_LOGODDS_SCALE, -1, 0)`` per channel."""
+
+OCCUPANCY_NAME = "occupancy"
+"""``occupancy [BEV_SIZE, BEV_SIZE]`` float32, the BEV's robot-centric obstacle channel (same cells as
+the field channels): 1 where the local occupancy grid (lidar) has an occupied cell, 0 free or unknown.
+A policy that declares ``occupancy = true`` reads it as a 7th BEV channel."""
 
 # --- DoA tokens [DOA_HISTORY, DOA_SLOTS, DOA_FEATURES] float32 -----------------------------------
 TICK_HZ = 10.0
@@ -75,6 +83,7 @@ ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
     "readout": (READOUT_SHAPE, "float32"),
     "latent": ((LATENT_DIM,), "float32"),
     "latent_mask": ((), "float32"),
+    "occupancy": ((BEV_SIZE, BEV_SIZE), "float32"),
     # supervision (dataset only; the runtime leaves them empty)
     "target": ((TRAJ_STEPS, TRAJ_DIMS), "float32"),
     "source": ((2,), "float32"),
@@ -90,9 +99,15 @@ ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
     "distractor_pos": ((MAX_DISTRACTORS, 2), "float32"),
     "scene_index": ((), "int64"),
 }
-INPUT_ARRAYS = ("bev", "doa", "ego_pose", "readout", "latent", "latent_mask")
+INPUT_ARRAYS = ("bev", "doa", "ego_pose", "readout", "latent", "latent_mask", "occupancy")
 SUPERVISION_ARRAYS = ("target", "source", "source_mask")
 METADATA_ARRAYS = tuple(k for k in ARRAYS if k not in INPUT_ARRAYS + SUPERVISION_ARRAYS)
+
+
+def model_layout_ok(model: object, runtime: object) -> bool:
+    """A model made with layout ``model`` runs on windows of layout ``runtime``: the same version, or
+    this code's layout and a compatible older one."""
+    return model == runtime or (runtime == LAYOUT_VERSION and model in COMPATIBLE_LAYOUTS)
 
 
 def check_layout_version(found: object, where: str) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from acousticdiffusion import _core
+from acousticdiffusion.occupancy.grid import OccupancyGrid
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.odas.live import ErrorEvent, LinkEvent, to_event
 from acousticdiffusion.windows.assembler import OdomHistory, OnlineAssembler, TickClock, TickObs
@@ -98,3 +99,7 @@ class OnlineWindows:
 
     def window(self) -> WindowInputs:
         return self.builder.window()
+
+    def set_occupancy(self, grid: OccupancyGrid | None) -> None:
+        """The occupancy grid (odom frame) the next windows render; None: none, space is free."""
+        self.builder.set_occupancy(grid)

@@ -1,0 +1,228 @@
+"""Choosing the path to drive among K sampled candidates (docs/runtime.md "Candidate selection").
+
+``CandidatePlanner`` draws ``k`` trajectories for a window in one batched ONNX call per DDIM step
+(``policy.sampler.sample_candidates``), aligns each one's heading as the paper does, rejects those
+that pass closer than ``robot_radius_m`` to an occupied cell of the window's occupancy grid, and
+scores the rest by the share of the caller belief (the ATTRACT field) they reach and by how far they
+leave the path being driven (the previous plan, shifted by the time since it was made). Then:
+
+* every candidate collides: a ``rotate`` (turn in place toward the belief's bearing; turning cannot
+  hit anything for a round robot), with the reason;
+* the chosen path barely moves (``stay_below_m``: the policy's "no caller" answer) and no track
+  attracts: an explicit ``stay``, instead of a few centimetres pointing anywhere;
+* the belief is confident (ATTRACT confidence >= ``confident_min``): the path is re-timed so it is
+  driven at ``v_max`` (its shape unchanged; it ends earlier and the robot waits at its end).
+
+Optional, measured in docs/results.md: ``warm_start`` (SDEdit from the shifted previous plan) and
+``inpaint_prefix`` (the first waypoints, what the robot drives until the next plan, are fixed to the
+previous plan's). The planner keeps the previous plan, so it is deterministic given the same inputs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from acousticdiffusion.field import ATTRACT, READOUT_FIELDS
+from acousticdiffusion.occupancy.grid import clearance
+from acousticdiffusion.policy.align import align_heading
+from acousticdiffusion.policy.data import policy_inputs
+from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+from acousticdiffusion.policy.sampler import sample_candidates
+from acousticdiffusion.runtime.planner import PlannerResult, TimedBackend, attraction_posterior
+from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.windows import layout as L
+from acousticdiffusion.windows.builder import WindowInputs
+
+F64 = npt.NDArray[np.float64]
+_CONF = READOUT_FIELDS.index("confidence")
+_BEARING = READOUT_FIELDS.index("bearing")
+
+
+@dataclasses.dataclass(frozen=True)
+class CandidateConfig:
+    """TOML ``[candidates]``; ``enabled = false`` is the paper's planner (one draw, aligned, no checks)."""
+
+    enabled: bool = True
+    k: int = 8
+    """Candidates drawn per plan (one batched call per DDIM step)."""
+    robot_radius_m: float = 0.25
+    """Clearance a candidate must keep from every occupied cell (the runtime's ``[obstacles]`` value wins)."""
+    mass_radius_m: float = 1.0
+    """Belief mass reached: the ATTRACT belief within this distance of the candidate's end point."""
+    mass_weight: float = 1.0
+    consistency_weight: float = 0.5
+    """Score penalty per metre of mean distance from the path being driven."""
+    warm_start: bool = False
+    warm_t: int = 50
+    """Warm start: the previous plan is noised to this timestep (of 100) and denoised from there."""
+    inpaint_prefix: int = 0
+    """Waypoints (0.1 s each) fixed to the previous plan while sampling (0: off)."""
+    stay_below_m: float = 0.1
+    """A chosen path whose farthest point is closer than this is an explicit ``stay``."""
+    confident_min: float = 0.35
+    """ATTRACT readout confidence from which the path is driven at ``v_max``."""
+    v_max: float = 0.35
+    align: bool = True
+    min_attraction: float = 0.05
+    gate_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.k, bool) or not isinstance(self.k, int) or not 1 <= self.k <= 64:
+            raise ConfigError(f"[candidates] `k` = {self.k!r}: must be an integer in 1..64")
+        if isinstance(self.inpaint_prefix, bool) or not isinstance(self.inpaint_prefix, int) \
+                or not 0 <= self.inpaint_prefix < L.TRAJ_STEPS:
+            raise ConfigError(f"[candidates] `inpaint_prefix` = {self.inpaint_prefix!r}: must be an integer in "
+                              f"0..{L.TRAJ_STEPS - 1}")
+        if isinstance(self.warm_t, bool) or not isinstance(self.warm_t, int) or not 1 <= self.warm_t <= 99:
+            raise ConfigError(f"[candidates] `warm_t` = {self.warm_t!r}: must be an integer in 1..99")
+        for name in ("robot_radius_m", "mass_radius_m", "v_max", "gate_deg"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"[candidates] `{name}` = {v!r}: must be a finite number > 0")
+        for name in ("mass_weight", "consistency_weight", "stay_below_m", "confident_min", "min_attraction"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"[candidates] `{name}` = {v!r}: must be a finite number >= 0")
+
+    @classmethod
+    def from_toml(cls, path: str | Path, section: str = "candidates") -> CandidateConfig:
+        return load(cls, path, section)
+
+
+def _cell_centres() -> F64:
+    c = (np.arange(L.BEV_SIZE) - L.BEV_SIZE / 2 + 0.5) * L.BEV_RESOLUTION
+    xs, ys = np.meshgrid(c, c)  # [iy][ix]
+    return np.stack([xs, ys], axis=-1)
+
+
+_CENTRES = _cell_centres()
+
+
+def belief(bev: npt.ArrayLike) -> F64:
+    """The ATTRACT belief (cells sum to 1) from the window's normalized field channel."""
+    v = np.exp(L.BEV_LOGODDS_SCALE * np.asarray(bev, dtype=np.float64)[ATTRACT])
+    return v / v.sum()
+
+
+def mass_reached(ends: F64, p: F64, radius: float) -> F64:
+    """Per end point (K, 2): the belief within ``radius`` of it."""
+    d2 = ((_CENTRES[None] - ends[:, None, None, :]) ** 2).sum(axis=-1)
+    return (p[None] * (d2 <= radius * radius)).sum(axis=(1, 2))
+
+
+def to_odom(pose: tuple[float, float, float], pts: F64) -> F64:
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([x + c * pts[..., 0] - s * pts[..., 1], y + s * pts[..., 0] + c * pts[..., 1]], axis=-1)
+
+
+def to_robot(pose: tuple[float, float, float], pts: F64) -> F64:
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = pts - np.array([x, y])
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def retime(path: F64, speed: float, dt: float = 0.1) -> F64:
+    """The same polyline (from the robot at the origin) re-sampled at ``speed`` x ``dt`` per waypoint; once
+    its length is used up the waypoints stay at its end."""
+    pts = np.vstack([np.zeros((1, 2)), np.asarray(path, dtype=np.float64)])
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    want = np.minimum(speed * dt * np.arange(1, path.shape[0] + 1), s[-1])
+    return np.stack([np.interp(want, s, pts[:, 0]), np.interp(want, s, pts[:, 1])], axis=1)
+
+
+@dataclasses.dataclass
+class _Previous:
+    t: float
+    path_odom: F64  # (horizon, 2) the chosen path, odom frame
+
+
+class CandidatePlanner:
+    """The exported policy with K candidates, collision rejection and selection (``Planner`` interface)."""
+
+    name = "acousticdiffusion"
+
+    def __init__(self, policy: OnnxPolicy, cfg: CandidateConfig, robot_radius_m: float | None = None) -> None:
+        self.policy = policy
+        self.cfg = cfg
+        self.radius = cfg.robot_radius_m if robot_radius_m is None else robot_radius_m
+        self._prev: _Previous | None = None
+
+    def _previous_here(self, window: WindowInputs) -> F64 | None:
+        """The previous plan from the current tick on, in the current robot frame (horizon, 2), padded with
+        its end point; None without one or when it is over."""
+        p = self._prev
+        if p is None:
+            return None
+        shift = int(round((window.t - p.t) / L.TICK_S))
+        n = p.path_odom.shape[0]
+        if shift < 0 or shift >= n:
+            return None
+        rest = p.path_odom[shift:]
+        rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
+        return to_robot(window.pose, rest)
+
+    def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
+        cfg = self.cfg
+        timed = TimedBackend(self.policy)
+        t0 = time.perf_counter()
+        ins = policy_inputs({k: np.asarray(v)[None] for k, v in window.arrays.items()}, self.policy.cfg.occupancy)
+        prev = self._previous_here(window)
+        warm = prev if (cfg.warm_start and prev is not None) else None
+        prefix = prev[:cfg.inpaint_prefix] if (cfg.inpaint_prefix and prev is not None) else None
+        paths, source = sample_candidates(timed, self.policy.cfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
+                                          ins["latent"], cfg.k, rng, warm=warm, warm_t=cfg.warm_t, prefix=prefix)
+        t1 = time.perf_counter()
+        cands = paths.astype(np.float64)
+        angles = np.zeros(cfg.k)
+        if cfg.align and window.tracks:
+            bearings = np.array([t.bearing for t in window.tracks])
+            post = attraction_posterior(window.tracks)
+            for i in range(cfg.k):
+                a, angles[i] = align_heading(cands[i], bearings, post, cfg.min_attraction, math.radians(cfg.gate_deg))
+                cands[i] = a
+        # collisions against the window's grid (odom frame); a robot already too close may still leave
+        free = np.ones(cfg.k, dtype=bool)
+        if window.grid is not None:
+            occ = window.grid.occupied_points()
+            odom = to_odom(window.pose, cands)
+            here = float(clearance(np.array([window.pose[:2]]), occ)[0])
+            need = min(self.radius, here - 0.02)
+            free = clearance(odom, occ, reach=self.radius + 0.5).min(axis=1) >= need
+        readout = np.asarray(window.arrays["readout"], dtype=np.float64)[ATTRACT]
+        t2 = time.perf_counter()
+        stages = {"encoder": timed.encoder_s * 1e3, "denoiser": timed.denoiser_s * 1e3,
+                  "ddim": ((t1 - t0) - timed.encoder_s - timed.denoiser_s) * 1e3}
+        src = (float(source[0]), float(source[1]))
+        if not free.any():
+            self._prev = None
+            stages["select"] = (time.perf_counter() - t1) * 1e3
+            bearing = float(readout[_BEARING])
+            return PlannerResult(np.zeros((0, 2), np.float32), src, 0.0, stages, action="rotate", rotate_rad=bearing,
+                                 reason=f"every one of {cfg.k} candidates passes within {self.radius:.2f} m of an "
+                                        f"obstacle: turning toward the belief ({math.degrees(bearing):.0f} deg)")
+        score = cfg.mass_weight * mass_reached(cands[:, -1], belief(window.arrays["bev"]), cfg.mass_radius_m)
+        if prev is not None and cfg.consistency_weight > 0:
+            score = score - cfg.consistency_weight * np.hypot(*(cands - prev[None]).transpose(2, 0, 1)).mean(axis=1)
+        score = np.where(free, score, -np.inf)
+        best = int(np.argmax(score))
+        path = cands[best]
+        stages["select"] = (time.perf_counter() - t2) * 1e3
+        reach = float(np.hypot(path[:, 0], path[:, 1]).max())
+        if reach < cfg.stay_below_m and not any(t.attract for t in window.tracks):
+            self._prev = None
+            return PlannerResult(np.zeros((0, 2), np.float32), src, 0.0, stages, action="stay",
+                                 reason=f"stay: no caller (the policy's path reaches {reach:.2f} m)")
+        if readout[_CONF] >= cfg.confident_min:
+            path = retime(path, cfg.v_max)
+        self._prev = _Previous(window.t, to_odom(window.pose, path))
+        return PlannerResult(path.astype(np.float32), src, float(angles[best]), stages,
+                             candidates=int(cfg.k), rejected=int((~free).sum()))

@@ -1,0 +1,181 @@
+"""Candidate selection: collisions rejected, belief mass and consistency chosen, rotate / stay /
+re-timing, and the sampler's batched, warm-started and inpainted draws."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from acousticdiffusion.field import ATTRACT, READOUT_FIELDS
+from acousticdiffusion.occupancy.grid import OccupancyGrid
+from acousticdiffusion.policy.config import PolicyConfig
+from acousticdiffusion.policy.data import Stats
+from acousticdiffusion.policy.normalize import RangeNormalizer
+from acousticdiffusion.policy.sampler import sample_candidates
+from acousticdiffusion.runtime.candidates import CandidateConfig, CandidatePlanner, belief, mass_reached, retime
+from acousticdiffusion.windows import layout as L
+from acousticdiffusion.windows.builder import TrackView, WindowInputs
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+CFG = PolicyConfig(prediction="sample")
+STATS = Stats(RangeNormalizer((-4.0, -4.0), (4.0, 4.0)), (0.0,) * CFG.ego_dim, (1.0,) * CFG.ego_dim)
+
+
+def lines(angles: np.ndarray, length: float = 2.5) -> np.ndarray:
+    s = np.linspace(length / 80, length, 80)
+    return np.stack([np.cos(angles)[:, None] * s, np.sin(angles)[:, None] * s], -1).astype(np.float32)
+
+
+class FanPolicy:
+    """A stand-in policy (x0 prediction) whose candidate i is a straight 2.5 m line at angles[i]."""
+
+    def __init__(self, angles: np.ndarray, length: float = 2.5) -> None:
+        self.cfg, self.stats = CFG, STATS
+        self.x0 = STATS.traj.normalize(lines(angles, length))
+        self.calls: list[int] = []
+
+    def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
+        return np.zeros((bev.shape[0], CFG.cond_dim), np.float32), np.zeros((bev.shape[0], 2), np.float32)
+
+    def denoise(self, sample, timestep, cond):  # type: ignore[no-untyped-def]
+        self.calls.append(sample.shape[0])
+        return self.x0[: sample.shape[0]]
+
+
+def window(t: float = 0.0, pose: tuple = (0.0, 0.0, 0.0), peak: tuple | None = None, grid: OccupancyGrid | None = None,
+           confidence: float = 0.0, tracks: tuple = ()) -> WindowInputs:
+    arrays = {k: np.zeros(s, d) for k, (s, d) in L.ARRAYS.items() if k in L.INPUT_ARRAYS}
+    bev = np.full((L.BEV_CHANNELS, L.BEV_SIZE, L.BEV_SIZE), -1.0, np.float32)
+    if peak is not None:  # a belief concentrated at this robot-frame point
+        ix, iy = int(peak[0] / L.BEV_RESOLUTION + 32), int(peak[1] / L.BEV_RESOLUTION + 32)
+        bev[ATTRACT, iy - 1:iy + 2, ix - 1:ix + 2] = 0.0
+    arrays["bev"] = bev
+    arrays["readout"][ATTRACT, READOUT_FIELDS.index("confidence")] = confidence
+    arrays["readout"][ATTRACT, READOUT_FIELDS.index("bearing")] = 0.4
+    return WindowInputs(int(round(t * 10)), t, pose, arrays, None, tracks, grid)
+
+
+def wall(x: float, y0: float, y1: float) -> OccupancyGrid:
+    """An odom grid (0.1 m cells over [-4, 4]^2) with a wall at x between y0 and y1."""
+    d = np.zeros((80, 80), np.int8)
+    for y in np.arange(y0, y1, 0.05):
+        d[int((y + 4) / 0.1), int((x + 4) / 0.1)] = 100
+    return OccupancyGrid(0.0, "odom", 0.1, (-4.0, -4.0, 0.0), d)
+
+
+ANGLES = np.radians([-60.0, -30.0, 0.0, 30.0, 60.0, 90.0, 120.0, 150.0])
+
+
+def planner(**kw: object) -> CandidatePlanner:
+    return CandidatePlanner(FanPolicy(ANGLES), CandidateConfig(**{"k": 8, "align": False, **kw}))  # type: ignore[arg-type]
+
+
+def test_all_candidates_come_from_one_batched_call_per_step() -> None:
+    p = planner()
+    res = p.plan(window(peak=(2.5, 0.0)), np.random.default_rng(0))
+    assert p.policy.calls == [8] * CFG.inference_steps and res.candidates == 8
+
+
+def test_the_candidate_reaching_the_belief_wins_unless_it_collides() -> None:
+    w = window(peak=(2.5 * math.cos(ANGLES[3]), 2.5 * math.sin(ANGLES[3])))
+    res = planner().plan(w, np.random.default_rng(0))
+    assert res.action == "path" and res.rejected == 0
+    assert math.atan2(res.path[-1, 1], res.path[-1, 0]) == pytest.approx(ANGLES[3], abs=1e-4)
+    blocked = window(peak=(2.5 * math.cos(ANGLES[3]), 2.5 * math.sin(ANGLES[3])), grid=wall(1.2, 0.3, 1.0))
+    res = planner().plan(blocked, np.random.default_rng(0))
+    assert res.rejected >= 1 and res.action == "path"
+    end = math.atan2(res.path[-1, 1], res.path[-1, 0])
+    assert abs(end - ANGLES[3]) > 0.1  # the 30 deg line passes the wall: another one is driven
+    odom = res.path.astype(np.float64)
+    assert np.all(np.hypot(odom[:, 0] - 1.2, np.clip(odom[:, 1], 0.3, 1.0) - odom[:, 1]) > 0.2)
+
+
+def test_every_candidate_colliding_turns_in_place_toward_the_belief_with_the_reason() -> None:
+    d = np.zeros((80, 80), np.int8)
+    yy, xx = np.mgrid[0:80, 0:80]
+    r = np.hypot((xx + 0.5) * 0.1 - 4, (yy + 0.5) * 0.1 - 4)
+    d[(r > 0.6) & (r < 0.7)] = 100  # a ring around the robot
+    res = planner().plan(window(peak=(2.0, 0.0), grid=OccupancyGrid(0.0, "odom", 0.1, (-4.0, -4.0, 0.0), d)),
+                         np.random.default_rng(0))
+    assert res.action == "rotate" and res.path.shape == (0, 2) and res.rotate_rad == pytest.approx(0.4)
+    assert "every one of 8 candidates" in res.reason
+
+
+def test_a_robot_already_too_close_may_still_drive_away() -> None:
+    grid = wall(-0.15, -1.0, 1.0)  # 0.15 m behind the robot: closer than the radius
+    res = planner().plan(window(peak=(2.5, 0.0), grid=grid), np.random.default_rng(0))
+    assert res.action == "path" and res.path[-1, 0] > 2.0
+
+
+def test_consistency_keeps_the_path_being_driven_when_the_belief_does_not_decide() -> None:
+    p = planner(mass_weight=0.0, consistency_weight=1.0)
+    first = p.plan(window(t=0.0, peak=(2.5 * math.cos(ANGLES[4]), 2.5 * math.sin(ANGLES[4]))), np.random.default_rng(0))
+    second = p.plan(window(t=0.7, pose=(0.0, 0.0, 0.0)), np.random.default_rng(1))
+    # with no mass term the first pick is the first candidate; the second must agree with it
+    assert math.atan2(second.path[-1, 1], second.path[-1, 0]) == pytest.approx(
+        math.atan2(first.path[-1, 1], first.path[-1, 0]), abs=1e-4)
+    q = planner(mass_weight=0.0, consistency_weight=1.0)
+    q.plan(window(t=0.0), np.random.default_rng(0))
+    q._prev.path_odom[:] = lines(ANGLES[5:6])[0]  # pretend the robot was driving the 90 deg path
+    res = q.plan(window(t=0.0), np.random.default_rng(0))
+    assert math.atan2(res.path[-1, 1], res.path[-1, 0]) == pytest.approx(ANGLES[5], abs=1e-4)
+
+
+def test_a_path_that_barely_moves_with_no_caller_is_an_explicit_stay() -> None:
+    p = CandidatePlanner(FanPolicy(ANGLES, length=0.03), CandidateConfig(k=8, align=False))
+    res = p.plan(window(), np.random.default_rng(0))
+    assert res.action == "stay" and res.path.shape == (0, 2) and "no caller" in res.reason
+    caller = (TrackView(3, 0.2, 1.0, True, 0.9),)
+    assert p.plan(window(tracks=caller), np.random.default_rng(0)).action == "path"  # a caller: never stay
+
+
+def test_a_confident_belief_drives_the_path_at_the_speed_limit() -> None:
+    short = CandidatePlanner(FanPolicy(ANGLES, length=1.2), CandidateConfig(k=8, align=False, confident_min=0.3))
+    slow = short.plan(window(peak=(1.2, 0.0), confidence=0.1), np.random.default_rng(0)).path
+    fast = short.plan(window(t=5.0, peak=(1.2, 0.0), confidence=0.5), np.random.default_rng(0)).path
+    assert np.hypot(*np.diff(slow, axis=0).T).mean() == pytest.approx(1.2 / 80, rel=0.05)
+    steps = np.hypot(*np.diff(fast, axis=0).T)
+    assert steps[:20].mean() == pytest.approx(0.035, rel=0.01) and fast[-1] == pytest.approx(slow[-1], abs=1e-5)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.05, 0.5))
+def test_retime_keeps_the_polyline_and_its_end(seed: int, speed: float) -> None:
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0.02, 0.03, (80, 2)), axis=0)
+    out = retime(path, speed)
+    pts = np.vstack([[0.0, 0.0], path])
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    total = seg.sum()
+    steps = np.hypot(*np.diff(np.vstack([[0.0, 0.0], out]), axis=0).T)
+    assert np.all(steps <= speed * 0.1 + 1e-9)  # never faster than asked
+    if speed * 8.0 <= total:
+        assert np.allclose(np.cumsum(steps)[-1], speed * 8.0, rtol=0.2) or np.cumsum(steps)[-1] <= speed * 8.0 + 1e-9
+    else:
+        assert np.allclose(out[-1], path[-1])
+
+
+def test_belief_mass_is_a_distribution_and_counts_what_lies_within_reach() -> None:
+    w = window(peak=(2.0, 1.0))
+    p = belief(w.arrays["bev"])
+    assert p.sum() == pytest.approx(1.0)
+    m = mass_reached(np.array([[2.0, 1.0], [-2.0, -1.0]]), p, 1.0)
+    assert m[0] > 0.9 and m[1] < 0.01
+
+
+def test_sampler_warm_start_and_inpainting() -> None:
+    pol = FanPolicy(ANGLES)
+    ins = [np.zeros((1, *s), np.float32) for s in ((6, 64, 64), (10, 4, 8), (60,), (128,))]
+    paths, src = sample_candidates(pol, CFG, STATS, *ins, k=8, rng=np.random.default_rng(0))
+    assert paths.shape == (8, 80, 2) and src.shape == (2,)
+    assert np.allclose(paths, lines(ANGLES), atol=1e-5)  # x0 prediction: the final step returns x0
+    pol.calls.clear()
+    sample_candidates(pol, CFG, STATS, *ins, k=8, rng=np.random.default_rng(0), warm=lines(ANGLES[:1])[0], warm_t=40)
+    assert len(pol.calls) == 7  # timesteps 36, 30, ..., 0
+    prefix = np.full((7, 2), 0.5, np.float32)
+    paths, _ = sample_candidates(pol, CFG, STATS, *ins, k=8, rng=np.random.default_rng(0), prefix=prefix)
+    assert np.allclose(paths[:, :7], 0.5, atol=1e-5) and np.allclose(paths[:, 7:], lines(ANGLES)[:, 7:], atol=1e-5)
+    with pytest.raises(ValueError, match="one window"):
+        sample_candidates(pol, CFG, STATS, *[np.repeat(a, 2, 0) for a in ins], k=2, rng=np.random.default_rng(0))
