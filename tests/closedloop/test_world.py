@@ -96,3 +96,17 @@ def test_world_bearings_follow_the_robot_and_obstacles_stop_it(tmp_path_factory)
         world.advance(5, lambda p: (0.35, 0.0))
     assert world.blocked_hops > 0
     assert math.hypot(world.pose[0] - wall.x, world.pose[1] - wall.y) >= wall.radius + 0.2 - 1e-9
+
+
+def test_the_follower_turns_in_place_on_a_rotate_and_then_stands_still() -> None:
+    import math
+
+    from acousticdiffusion.closedloop.follower import PathFollower
+
+    f = PathFollower()
+    f.set_rotate(math.radians(60), (1.0, 2.0, 0.5))
+    v, w = f.command((1.0, 2.0, 0.5))
+    assert v == 0.0 and w > 0  # toward +60 deg, in place
+    assert f.command((1.0, 2.0, 0.5 + math.radians(60))) == (0.0, 0.0)  # there: stands still
+    f.set_path(np.array([[1.0, 0.0], [2.0, 0.0]]), (0.0, 0.0, 0.0))
+    assert f.command((0.0, 0.0, 0.0))[0] > 0  # a new path replaces the turn

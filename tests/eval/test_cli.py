@@ -24,7 +24,7 @@ from synth_helpers import needs_espeak
 def _windows(n: int = 3) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(0)
     return {name: rng.random((n, *shape)).astype(dtype) for name, (shape, dtype) in L.ARRAYS.items()
-            if name in ("bev", "doa", "ego_pose", "readout", "latent", "latent_mask")}
+            if name in ("bev", "doa", "ego_pose", "readout", "latent", "latent_mask", "occupancy")}
 
 
 def test_ablations_remove_exactly_their_inputs() -> None:
@@ -45,6 +45,11 @@ def test_ablations_remove_exactly_their_inputs() -> None:
     lat = ABLATIONS["recognizer_latent"](w)
     assert np.all(lat["latent"] == 0) and np.array_equal(lat["doa"], w["doa"])
     assert np.array_equal(w["bev"], _windows()["bev"])  # the input is never modified in place
+    from acousticdiffusion.eval.ablation import OCCUPANCY_ABLATION
+
+    occ = OCCUPANCY_ABLATION[1](w)
+    assert np.all(occ["occupancy"] == 0) and all(np.array_equal(occ[k], w[k]) for k in w if k != "occupancy")
+    assert all(np.array_equal(full["occupancy"], a["occupancy"]) for a in (nos, noo, past, lat))
 
 
 def test_prior_readout_is_an_empty_field() -> None:
@@ -89,13 +94,14 @@ def test_eval_quick_writes_every_table_and_plot(tmp_path: Path) -> None:
     out = tmp_path / "docs"
     assert cli.main(["eval", "--quick", "--val", str(tmp_path / "val"), "--out", str(out)]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res["table5"]) == {"acousticdiffusion", "astar", "rrtstar"}
+    assert set(res["table5"]) == {"acousticdiffusion", "ad_paper", "astar", "rrtstar"}
     for name, row in res["table5"].items():
         assert row["trials"] == 2 and row["plans"] > 5 and math.isfinite(row["mean_error_deg"]), name
     assert set(res["offline"]["table4"]["rows"]) == set(ABLATIONS)
     md = (out / "results.md").read_text()
     for title in ("Table II", "Table III", "Table IV", "Table V", "Quick smoke run"):
         assert title in md
+    assert "consistency" in res["figures"] and "Time pressed into obstacles" in md
     for png in res["figures"].values():
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 

@@ -3,6 +3,7 @@ re-timing, and the sampler's batched, warm-started and inpainted draws."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -119,6 +120,7 @@ def test_consistency_keeps_the_path_being_driven_when_the_belief_does_not_decide
     q = planner(mass_weight=0.0, consistency_weight=1.0)
     q.plan(window(t=0.0), np.random.default_rng(0))
     q._prev.path_odom[:] = lines(ANGLES[5:6])[0]  # pretend the robot was driving the 90 deg path
+    assert q._previous_here(window(t=0.0)) is not None
     res = q.plan(window(t=0.0), np.random.default_rng(0))
     assert math.atan2(res.path[-1, 1], res.path[-1, 0]) == pytest.approx(ANGLES[5], abs=1e-4)
 
@@ -179,3 +181,11 @@ def test_sampler_warm_start_and_inpainting() -> None:
     assert np.allclose(paths[:, :7], 0.5, atol=1e-5) and np.allclose(paths[:, 7:], lines(ANGLES)[:, 7:], atol=1e-5)
     with pytest.raises(ValueError, match="one window"):
         sample_candidates(pol, CFG, STATS, *[np.repeat(a, 2, 0) for a in ins], k=2, rng=np.random.default_rng(0))
+
+
+def test_a_new_preferred_track_forgets_the_path_being_driven() -> None:
+    p = planner(mass_weight=0.0, consistency_weight=1.0)
+    w0 = window(t=0.0)
+    p.plan(dataclasses.replace(w0, preferred_track=3), np.random.default_rng(0))
+    assert p._previous_here(dataclasses.replace(window(t=0.7), preferred_track=3)) is not None
+    assert p._previous_here(dataclasses.replace(window(t=0.7), preferred_track=5)) is None

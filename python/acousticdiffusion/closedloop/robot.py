@@ -54,13 +54,16 @@ class SimulatedRobot:
                 except json.JSONDecodeError:
                     log.warning("simulated robot: not a JSON path line: %r", line[:60])
                     continue
-                if msg.get("type") not in ("path", "hold"):
+                if msg.get("type") not in ("path", "hold", "stay", "rotate"):
                     continue
                 if self.received and msg.get("seq") == self.received[-1].get("seq"):
                     continue  # a re-sent hold
                 self.received.append({"t_world": self.world.t, **{k: msg.get(k) for k in ("type", "seq", "t", "pose", "path", "reason")}})
                 pose = tuple(msg["pose"]) if msg.get("pose") else self.world.pose
-                self.follower.set_path(np.asarray(msg["path"], dtype=np.float64).reshape(-1, 2), pose)  # type: ignore[arg-type]
+                if msg["type"] == "rotate" and isinstance(msg.get("rotate_rad"), (int, float)):
+                    self.follower.set_rotate(float(msg["rotate_rad"]), pose)  # type: ignore[arg-type]
+                else:
+                    self.follower.set_path(np.asarray(msg["path"], dtype=np.float64).reshape(-1, 2), pose)  # type: ignore[arg-type]
 
     def hops(self) -> Iterator[Hop]:
         total = int(round(self.duration_s / self.world.hop_s))

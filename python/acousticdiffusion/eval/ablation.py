@@ -4,7 +4,7 @@ Each ablation maps window-layout arrays to new ones. "prior" replaces a removed 
 policy sees when nothing was observed (a flat belief, empty tokens, the readout of an empty field,
 no latent); "zero" replaces it with zeros. Speech removal covers the token roles (attract, speech
 logit, preference), the recognizer latent, the BEV role maps (ATTRACT log-odds and ray map) and the
-field role readout; ODAS removal covers the DoA tokens, every BEV map and every readout (paper Sec. IV-C).
+field role readout; "occupancy" (policies that read it) empties the occupancy channel; ODAS removal covers the DoA tokens, every BEV map and every readout (paper Sec. IV-C).
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ def component(name: str) -> Callable[[Arrays], Arrays]:
             _bev_prior(o["bev"], ROLE_MAPS)
         elif name == "field_role_readout":
             o["readout"][:, ATTRACT] = prior_readout()[ATTRACT]
+        elif name == "occupancy":
+            o["occupancy"][:] = 0.0  # no grid: the window of a robot without a lidar
         else:
             raise ValueError(f"unknown component {name!r}")
         return o
@@ -95,6 +97,8 @@ ABLATIONS: dict[str, Callable[[Arrays], Arrays]] = {
     "bev_role_maps": component("bev_role_maps"),
     "field_role_readout": component("field_role_readout"),
 }
+OCCUPANCY_ABLATION = ("occupancy", component("occupancy"))
+"""For a policy that reads the occupancy channel: the channel emptied at inference time."""
 
 PAPER_T4 = {  # bearing (deg), within 30 deg (%): mean, std
     "full": ((11.20, 0.33), (91.78, 1.67)), "no_speech_prior": ((20.03, 0.43), (79.84, 0.70)),

@@ -31,17 +31,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=20, help="closed-loop trials per planner (default %(default)s)")
     parser.add_argument("--duration", type=float, default=30.0, help="seconds per closed-loop trial (default %(default)s)")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--blind", default="policy",
+                        help="the paper-faithful blind model (one draw, no candidate selection, no grid) for Table V "
+                        "(default %(default)s, the earlier runtime default)")
     parser.add_argument("--quick", action="store_true", help="48 windows, seed 0, 2 trials of 8 s (a smoke run)")
 
 
 def _models(args: argparse.Namespace) -> list[Path]:
-    from acousticdiffusion.resources import models_dir, resolve_model
+    from acousticdiffusion.resources import models_dir, resolve_model, resolve_model
 
     if args.model:
         return [resolve_model(str(m), "--model") for m in args.model]
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    default = RuntimeConfig.from_toml(shipped_config("robot")).runtime.policy
     root = models_dir()
     found = sorted(p for p in root.glob("policy*") if (p / "policy.json").exists())
-    return sorted(found, key=lambda p: p.name != "policy")  # the runtime's default first
+    return sorted(found, key=lambda p: p.name != default)  # the runtime's default first
 
 
 QUICK_WINDOWS = 48
@@ -69,25 +76,33 @@ def _val_windows(args: argparse.Namespace) -> tuple[str, dict]:
     return manifest["layout_version"], windows
 
 
-def closed_loop(model: Path, trials: int, duration_s: float, threads: int) -> tuple[dict[str, Any], Any, list]:
+def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, threads: int) -> tuple[dict[str, Any], Any, list]:
+    """Table V: the runtime's default planner (``model`` with the shipped ``[candidates]`` and the lidar
+    grid), the paper-faithful one (``blind``: one draw, aligned) and A* / RRT*, on the same trials."""
     from acousticdiffusion.dataset.config import SynthConfig, default_config_path
     from acousticdiffusion.eval.baselines import GridBaseline
     from acousticdiffusion.eval.closed_loop import TrialConfig, run_trial, table5
     from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.runtime.candidates import CandidatePlanner
+    from acousticdiffusion.runtime.config import RuntimeConfig
     from acousticdiffusion.runtime.planner import PolicyPlanner
     from acousticdiffusion.scenes.library import get_library
     from acousticdiffusion.closedloop.world import make_scene
 
     cfg = SynthConfig.from_toml(default_config_path())
     lib = get_library(cfg.library, "val")
-    ad = PolicyPlanner(OnnxPolicy(model, threads=threads))
-    results: dict[str, list] = {"acousticdiffusion": [], "astar": [], "rrtstar": []}
+    rc = RuntimeConfig.from_toml(shipped_config("robot"))
+    ad_policy = OnnxPolicy(model, threads=threads)
+    paper = PolicyPlanner(OnnxPolicy(blind, threads=threads))
+    results: dict[str, list] = {"acousticdiffusion": [], "ad_paper": [], "astar": [], "rrtstar": []}
     scenes = []
     for i in range(trials):
         sc = make_scene(cfg, lib, 1000 + i, "female" if i % 2 == 0 else "male", i % 3 == 2)
         scenes.append(sc)
         obstacles = lambda sc=sc: sc.obstacles  # noqa: E731
-        planners = {"acousticdiffusion": ad, "astar": GridBaseline("astar", obstacles),
+        ad = CandidatePlanner(ad_policy, rc.candidates, robot_radius_m=rc.obstacles.robot_radius_m)  # fresh per trial
+        planners = {"acousticdiffusion": ad, "ad_paper": paper, "astar": GridBaseline("astar", obstacles),
                     "rrtstar": GridBaseline("rrtstar", obstacles, seed=i)}
         for name, pl in planners.items():
             results[name].append(run_trial(sc, lib, cfg, pl, TrialConfig(duration_s=duration_s, seed=i)))
@@ -129,12 +144,14 @@ def run(args: argparse.Namespace) -> int:
     windows = subset(windows, QUICK_WINDOWS if args.quick else None)
     policies = {m.name: OnnxPolicy(m, threads=args.threads, expect={"layout_version": layout}) for m in models}
     off = offline_tables(policies, windows, args.seeds, models[0].name, progress=lambda s: log.info("offline: %s", s))
-    t5, trials, scenes = closed_loop(models[0], args.trials, args.duration, args.threads)
+    blind = resolve_model(args.blind, "--blind")
+    t5, trials, scenes = closed_loop(models[0], blind, args.trials, args.duration, args.threads)
     img = args.out / "img"
     figs = {"trajectories": plots.trajectories(img / "eval_trajectories.png", scenes, trials),
-            "error": plots.error_over_time(img / "eval_error.png", trials, args.duration)}
+            "error": plots.error_over_time(img / "eval_error.png", trials, args.duration),
+            "consistency": plots.consistency(img / "eval_consistency.png", trials)}
     results = {"command": "acousticdiffusion eval" + (" --quick" if args.quick else ""), "val": str(val),
-               "models": {m.name: str(m) for m in models}, "offline": off, "table5": t5,
+               "models": {m.name: str(m) for m in models}, "blind": str(blind), "offline": off, "table5": t5,
                "closed_loop": {"trials": args.trials, "duration_s": args.duration,
                                "per_trial": {n: [dataclasses.replace(t, plans=[]).summary() for t in ts] for n, ts in trials.items()}},
                "figures": {k: str(v.relative_to(args.out)) for k, v in figs.items()}, "wall_s": time.monotonic() - t0}

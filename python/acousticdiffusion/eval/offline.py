@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.eval.ablation import ABLATIONS
+from acousticdiffusion.eval.ablation import ABLATIONS, OCCUPANCY_ABLATION
 from acousticdiffusion.policy.evaluate import sample_split, table2, table3
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 
@@ -30,12 +30,15 @@ def offline_tables(policies: dict[str, OnnxPolicy], windows: dict[str, np.ndarra
         samples = [sample_split(pol, pol.cfg, pol.stats, windows, s) for s in seeds]
         if progress is not None:
             progress(f"{name}: tables II and III")
-        out["models"][name] = {"prediction": pol.cfg.prediction, "step": pol.meta.get("step"),
+        out["models"][name] = {"prediction": pol.cfg.prediction, "step": pol.meta.get("step"), "occupancy": pol.cfg.occupancy,
                                "table3": table3(samples, windows), "table2": table2(samples, windows)}
     if ablate is not None:
         pol = policies[ablate]
         t4: dict[str, Any] = {}
-        for abl, fn in ABLATIONS.items():
+        rows = dict(ABLATIONS)
+        if pol.cfg.occupancy:
+            rows[OCCUPANCY_ABLATION[0]] = OCCUPANCY_ABLATION[1]
+        for abl, fn in rows.items():
             w = fn(windows)
             samples = [sample_split(pol, pol.cfg, pol.stats, w, s) for s in seeds]
             t3 = table3(samples, windows)

@@ -13,7 +13,7 @@ from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.closedloop.follower import to_odom
 from acousticdiffusion.windows import layout as L
 
-COLORS = {"acousticdiffusion": "tab:blue", "astar": "tab:orange", "rrtstar": "tab:green"}
+COLORS = {"acousticdiffusion": "tab:blue", "ad_paper": "tab:purple", "astar": "tab:orange", "rrtstar": "tab:green"}
 ROLE_COLORS = {"caller": "tab:green", "competing": "tab:orange", "distractor": "tab:red"}
 
 
@@ -84,6 +84,30 @@ def error_over_time(path: Path, results: dict[str, list[TrialResult]], duration_
     ax2.set_ylabel("density")
     ax2.set_title("closed loop: error histogram")
     ax2.legend()
+    fig.tight_layout()
+    out = atomic.save_figure(fig, path, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def consistency(path: Path, results: dict[str, list[TrialResult]]) -> Path:
+    """CDF of the change of end-point bearing (odom frame) between successive plans, per policy planner."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for name in ("acousticdiffusion", "ad_paper"):
+        if name not in results:
+            continue
+        ch = np.sort(np.concatenate([t.bearing_changes for t in results[name]] or [np.zeros(0)]))
+        if ch.size:
+            ax.plot(ch, np.arange(1, ch.size + 1) / ch.size, lw=2, color=COLORS[name],
+                    label=f"{name}: median {np.median(ch):.1f} deg")
+    ax.axvline(10.0, color="k", ls=":", lw=1, label="bar: median <= 10 deg")
+    ax.set_xlim(0, 90)
+    ax.set_xlabel("change of end-point bearing between successive plans (deg)")
+    ax.set_ylabel("share of successive plan pairs")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("closed loop: plan-to-plan consistency")
     fig.tight_layout()
     out = atomic.save_figure(fig, path, dpi=100)
     plt.close(fig)

@@ -11,24 +11,35 @@ from acousticdiffusion.policy.report import fmt_stat, tables_2_3
 T4_LABELS = {"full": "Full", "no_speech_prior": "No speech (prior)", "no_speech_zero": "No speech (zero)",
              "no_odas_prior": "No ODAS (prior)", "no_odas_zero": "No ODAS (zero)", "past_motion_only": "Past motion only",
              "token_roles": "Removed: token roles", "recognizer_latent": "Removed: recognizer latent",
-             "bev_role_maps": "Removed: BEV role maps", "field_role_readout": "Removed: field role readout"}
+             "bev_role_maps": "Removed: BEV role maps", "field_role_readout": "Removed: field role readout",
+             "occupancy": "Removed: occupancy channel (emptied at inference)"}
 T5_ROWS = [("mean_error_deg", "Mean error (deg) ↓", 1), ("windowed_error_deg", "Windowed error (deg) ↓", 1),
            ("windows_within_15deg_pct", "Windows <= 15 deg (%) ↑", 0), ("compute_mean_ms", "Mean compute (ms) ↓", 2),
            ("compute_p95_ms", "P95 compute (ms) ↓", 2), ("median_replan_period_ms", "Median replan period (ms)", 1),
            ("final_distance_mean_m", "Final source distance, mean (m) ↓", 2),
            ("final_distance_median_m", "Final source distance, median (m) ↓", 2)]
 PLANNERS = ("acousticdiffusion", "astar", "rrtstar")
+"""The planners with a paper column; ``ad_paper`` (the paper-faithful blind policy, one draw) sits beside AD."""
+EXTRA_T5 = [("pressed_pct", "Time pressed into obstacles (% of trial time) ↓", 2),
+            ("bearing_change_median_deg", "Median end-point bearing change between plans (deg) ↓", 1)]
 
 
-def table4(t4: dict[str, Any]) -> list[str]:
+def table4(t4: dict[str, Any], blind: tuple[str, dict[str, Any]] | None = None) -> list[str]:
     lines = [f"### Table IV: conditioning ablations (model `{t4['model']}`)", "",
              "Inputs removed at inference time (`eval/ablation.py`). In our normalized BEV a flat belief is 0, so",
              "the prior and zero schemes differ only in the readouts and token values.", "",
              "| conditioning | bearing (deg) | paper | within 30 deg (%) | paper | roughness / expert |", "|---|---|---|---|---|---|"]
     for key, row in t4["rows"].items():
-        (pb, pbs), (pw, pws) = PAPER_T4[key]
-        lines.append(f"| {T4_LABELS[key]} | {fmt_stat(row['bearing_error_deg'])} | {pb:.2f} ± {pbs:.2f} | "
-                     f"{fmt_stat(row['within_30deg_pct'])} | {pw:.2f} ± {pws:.2f} | {fmt_stat(row['roughness_vs_expert'])} |")
+        (pb, pbs), (pw, pws) = PAPER_T4.get(key, ((float("nan"), 0.0), (float("nan"), 0.0)))
+        paper_b = f"{pb:.2f} ± {pbs:.2f}" if key in PAPER_T4 else ""
+        paper_w = f"{pw:.2f} ± {pws:.2f}" if key in PAPER_T4 else ""
+        lines.append(f"| {T4_LABELS[key]} | {fmt_stat(row['bearing_error_deg'])} | {paper_b} | "
+                     f"{fmt_stat(row['within_30deg_pct'])} | {paper_w} | {fmt_stat(row['roughness_vs_expert'])} |")
+    if blind is not None:
+        name, t3 = blind
+        lines.append(f"| No occupancy: the blind model `{name}` (trained without it, paper-faithful) | "
+                     f"{fmt_stat(t3['bearing_error_deg'])} | 11.20 ± 0.33 | {fmt_stat(t3['within_30deg_pct'])} | "
+                     f"91.78 ± 1.67 | {fmt_stat(t3['roughness_vs_expert'])} |")
     return lines
 
 
@@ -38,16 +49,31 @@ def table5(t5: dict[str, Any], trials: int, duration_s: float) -> list[str]:
              "is each plan's end-point bearing to the caller from the plan's pose (a plan that does not move points",
              "where the robot faces); windowed = minimum within each 10.24 s window, averaged. Compute: the policy's",
              "whole replan for AD, the search alone for A* / RRT* (their costmap build is reported in results.json).",
-             "The policy sees no map (as in the paper; the expert it imitates avoided obstacles): the simulator refuses",
-             "any step into an obstacle and counts the refused 8 ms hops; the baselines plan on the costmap.", "",
-             "| metric | AD (ours) | paper | A* (ours) | paper | RRT* (ours) | paper (RRT) |", "|---|---|---|---|---|---|---|"]
+             "The simulator refuses any step into an obstacle and counts the refused 8 ms hops. **AD, default**: the",
+             "runtime's shipped planner (its default model, `[candidates]` of robot.toml) with the simulated 2-D lidar's",
+             "grid every 0.1 s (docs/simulator.md); **AD, paper-faithful**: the blind model, one draw, heading-aligned,",
+             "no grid (as in the paper); the baselines plan on the true costmap. Time pressed = refused hops x 8 ms over",
+             "the trial time; bearing change = |change| of the end point's odom-frame bearing between successive plans.", "",
+             "| metric | AD, default (ours) | AD, paper-faithful (ours) | paper | A* (ours) | paper | RRT* (ours) | paper (RRT) |",
+             "|---|---|---|---|---|---|---|---|"]
+    has_paper = "ad_paper" in t5
     for key, label, d in T5_ROWS:
-        cells = []
+        cells = [f"{t5['acousticdiffusion'][key]:.{d}f}", f"{t5['ad_paper'][key]:.{d}f}" if has_paper else ""]
         for p in PLANNERS:
-            cells += [f"{t5[p][key]:.{d}f}", f"{PAPER_T5[p][key]:.{d}f}"]
+            cells += ([] if p == "acousticdiffusion" else [f"{t5[p][key]:.{d}f}"]) + [f"{PAPER_T5[p][key]:.{d}f}"]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines.append(f"| Start distance, mean (m) | {t5['acousticdiffusion']['start_distance_mean_m']:.2f} | | | | | |")
-    lines.append("| Hops pressed against an obstacle (8 ms each) | " + " | | ".join(str(t5[p]["blocked_hops"]) for p in PLANNERS) + " | |")
+    order = ["acousticdiffusion", *(["ad_paper"] if has_paper else []), "astar", "rrtstar"]
+    for key, label, d in EXTRA_T5:
+        vals = {p: f"{t5[p][key]:.{d}f}" for p in order}
+        lines.append(f"| {label} | {vals['acousticdiffusion']} | {vals.get('ad_paper', '')} | | {vals['astar']} | | {vals['rrtstar']} | |")
+    a_fd, a_me = t5["astar"]["final_distance_mean_m"], t5["astar"]["mean_error_deg"]
+    ratio = {p: (t5[p]["final_distance_mean_m"] / a_fd, t5[p]["mean_error_deg"] / a_me) for p in order}
+    lines.append("| Final distance / A*'s, mean error / A*'s | " + " | ".join(
+        f"{ratio[p][0]:.2f}, {ratio[p][1]:.2f}" for p in order[:2]) + " | | 1.00, 1.00 | | "
+        f"{ratio['rrtstar'][0]:.2f}, {ratio['rrtstar'][1]:.2f} | |")
+    lines.append(f"| Start distance, mean (m) | {t5['acousticdiffusion']['start_distance_mean_m']:.2f} | | | | | | |")
+    lines.append("| Hops pressed against an obstacle (8 ms each) | " + " | ".join(
+        str(t5[p]["blocked_hops"]) for p in order[:2]) + " | | " + " | | ".join(str(t5[p]["blocked_hops"]) for p in order[-2:]) + " | |")
     ad, a, r = (t5[p] for p in PLANNERS)
     better = ad["mean_error_deg"] < min(a["mean_error_deg"], r["mean_error_deg"]) and \
         ad["final_distance_mean_m"] < min(a["final_distance_mean_m"], r["final_distance_mean_m"])
@@ -70,9 +96,12 @@ def markdown(results: dict[str, Any], quick: bool = False) -> str:
              "sample std over seeds, onnxruntime path, no ODAS steering. Models: "
              + ", ".join(f"`{k}` ({v})" for k, v in results["models"].items()) + ".", ""]
     lines += tables_2_3(off)
-    lines += [""] + table4(off["table4"])
+    blind = next(((n, m["table3"]) for n, m in off["models"].items() if n != off["table4"]["model"]
+                  and not m.get("occupancy") and m["prediction"] == off["models"][off["table4"]["model"]]["prediction"]), None)
+    lines += [""] + table4(off["table4"], blind if off["models"][off["table4"]["model"]].get("occupancy") else None)
     lines += [""] + table5(results["table5"], cl["trials"], cl["duration_s"])
     lines += ["", "### Figures", "",
               f"![closed-loop trajectories over AD's belief]({results['figures']['trajectories']})", "",
-              f"![closed-loop bearing error over time and histogram]({results['figures']['error']})", ""]
+              f"![closed-loop bearing error over time and histogram]({results['figures']['error']})", "",
+              *([f"![plan-to-plan consistency]({results['figures']['consistency']})", ""] if "consistency" in results["figures"] else [])]
     return "\n".join(lines)

@@ -5,7 +5,8 @@ allow and never leaves the room or walks into a source (a blocked step is refuse
 Controllers give (v, w) from the pose:
 
 * ``PathController``: paths published by a system under test (JSON lines over UDP, as the runtime
-  publishes them), tracked by the shared pure-pursuit ``PathFollower``; a hold stops the robot.
+  publishes them), tracked by the shared pure-pursuit ``PathFollower``; a hold or a stay stops the robot, a rotate
+  turns it in place.
 * ``OdasGoalController``: the ODAS-goal baseline of the paper's comparisons: every replanning
   period, a straight 8 s path toward the most active ODAS track (none: hold), same follower.
 * ``ScriptedMotion``: the corpus's still, turning and driving arrays (no controller in the loop).
@@ -125,7 +126,7 @@ class PathController:
                 except json.JSONDecodeError:
                     log.warning("path controller: not a JSON line: %r", line[:60])
                     continue
-                if msg.get("type") not in ("path", "hold"):
+                if msg.get("type") not in ("path", "hold", "stay", "rotate"):
                     continue
                 if self.received and msg.get("seq") == self.received[-1].get("seq"):
                     continue  # a re-sent hold
@@ -133,7 +134,10 @@ class PathController:
                 anchor = tuple(msg["pose"]) if msg.get("pose") else pose
                 self.received.append({"t": t, "type": msg["type"], "seq": msg.get("seq"), "anchor": list(anchor),
                                       "path": path.tolist(), "reason": msg.get("reason", "")})
-                self.follower.set_path(path, anchor)  # type: ignore[arg-type]
+                if msg["type"] == "rotate" and isinstance(msg.get("rotate_rad"), (int, float)):
+                    self.follower.set_rotate(float(msg["rotate_rad"]), anchor)  # type: ignore[arg-type]
+                else:  # a path; a hold or a stay (empty path) stops the robot
+                    self.follower.set_path(path, anchor)  # type: ignore[arg-type]
 
     def command(self, pose: Pose) -> tuple[float, float]:
         return self.follower.command(pose)

@@ -4,7 +4,8 @@
 (``policy.sampler.sample_candidates``), aligns each one's heading as the paper does, rejects those
 that pass closer than ``robot_radius_m`` to an occupied cell of the window's occupancy grid, and
 scores the rest by the share of the caller belief (the ATTRACT field) they reach and by how far they
-leave the path being driven (the previous plan, shifted by the time since it was made). Then:
+leave the path being driven (the previous plan, shifted by the time since it was made; forgotten when
+the preferred track changes, so a newly recognized caller is not held back by the old target). Then:
 
 * every candidate collides: a ``rotate`` (turn in place toward the belief's bearing; turning cannot
   hit anything for a round robot), with the reason;
@@ -143,6 +144,7 @@ def retime(path: F64, speed: float, dt: float = 0.1) -> F64:
 class _Previous:
     t: float
     path_odom: F64  # (horizon, 2) the chosen path, odom frame
+    target: int | None  # the preferred track it was planned for
 
 
 class CandidatePlanner:
@@ -158,10 +160,10 @@ class CandidatePlanner:
 
     def _previous_here(self, window: WindowInputs) -> F64 | None:
         """The previous plan from the current tick on, in the current robot frame (horizon, 2), padded with
-        its end point; None without one or when it is over."""
+        its end point; None without one, when it is over, or when the preferred track has changed."""
         p = self._prev
-        if p is None:
-            return None
+        if p is None or p.target != window.preferred_track:
+            return None  # a new target (or none any more): nothing to stay consistent with
         shift = int(round((window.t - p.t) / L.TICK_S))
         n = p.path_odom.shape[0]
         if shift < 0 or shift >= n:
@@ -223,6 +225,6 @@ class CandidatePlanner:
                                  reason=f"stay: no caller (the policy's path reaches {reach:.2f} m)")
         if readout[_CONF] >= cfg.confident_min:
             path = retime(path, cfg.v_max)
-        self._prev = _Previous(window.t, to_odom(window.pose, path))
+        self._prev = _Previous(window.t, to_odom(window.pose, path), window.preferred_track)
         return PlannerResult(path.astype(np.float32), src, float(angles[best]), stages,
                              candidates=int(cfg.k), rejected=int((~free).sum()))
