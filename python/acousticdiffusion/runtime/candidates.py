@@ -50,7 +50,7 @@ class CandidateConfig:
     """TOML ``[candidates]``; ``enabled = false`` is the paper's planner (one draw, aligned, no checks)."""
 
     enabled: bool = True
-    k: int = 8
+    k: int = 4
     """Candidates drawn per plan (one batched call per DDIM step)."""
     robot_radius_m: float = 0.25
     """Clearance a candidate must keep from every occupied cell (the runtime's ``[obstacles]`` value wins)."""

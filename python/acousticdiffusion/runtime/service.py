@@ -371,6 +371,7 @@ class RuntimeService:
             while not self._stop.is_set():
                 items: list[Any] = []
                 self._guard("inputs", lambda: items.extend(self._turn_inputs()))
+                polled = time.monotonic()  # inputs are judged as of when they were taken, not after a long plan
                 for item in items:
                     if isinstance(item, OdomSample):
                         self._guard("odometry", self._odom_sample, item)
@@ -381,7 +382,7 @@ class RuntimeService:
                 self._guard("recognitions", self._recognitions)
                 now = time.monotonic()
                 self._guard("audio", self._audio_arrival, now)
-                self._guard("health", self._check_health, now)
+                self._guard("health", self._check_health, polled)
                 if self.runlog is not None:
                     self._guard("run log", self.runlog.maybe_flush)
                 if now - last_status >= self.cfg.runtime.status_every_s:
