@@ -36,6 +36,7 @@ from typing import Any
 from acousticdiffusion.odas.captures import default_captures_dir
 from acousticdiffusion.odas.emulate import ReplayCapture
 from acousticdiffusion.odas.link_config import ListenerSettings
+from acousticdiffusion.runtime.candidates import CandidateConfig
 from acousticdiffusion.runtime.config import LoopConfig, OdometryConfig, PublishConfig, RuntimeConfig
 from acousticdiffusion.runtime.replay_cli import replay_run_log
 from acousticdiffusion.runtime.service import RuntimeService
@@ -219,7 +220,8 @@ class PathReceiver(threading.Thread):
             self.msgs.extend((time.monotonic(), json.loads(line)) for line in lines if line)
 
     def paths(self) -> list[dict[str, Any]]:
-        return [m for _, m in self.msgs if m["type"] == "path"]
+        """Every answer of the planner (a path, or a stay / rotate from candidate selection); not holds."""
+        return [m for _, m in self.msgs if m["type"] in ("path", "stay", "rotate")]
 
     def stop(self) -> None:
         self._halt.set()
@@ -271,7 +273,8 @@ def suite_config(odom_transport: str, publish: PublishConfig, status_every_s: fl
         odometry=OdometryConfig(transport=odom_transport, port=0),
         publish=publish,
         odas_listener=ListenerSettings(ssl_port=0, sst_port=0, separated_port=0, postfiltered_port=-1,
-                                       takeover_idle_s=1.0))
+                                       takeover_idle_s=1.0),
+        candidates=CandidateConfig(k=1))  # input faults, not planning: a plan as cheap as the paper's one draw
 
 
 class Session:
@@ -325,7 +328,7 @@ class Session:
         self.robot.wait_until(t_good + tail_s)
         self.path_after(t_good + tail_s)
         msgs = [m for _, m in self.rx.msgs[n0:]]
-        ts = [t0] + [m["t"] for m in msgs if m["type"] == "path" and m["t"] is not None]
+        ts = [t0] + [m["t"] for m in msgs if m["type"] in ("path", "stay", "rotate") and m["t"] is not None]
         gap = max((b - a for a, b in zip(ts, ts[1:])), default=float("inf"))
         res = ProbeResult(name, t_good, None if first is None else first["t"] - t_good, gap, rss_mb() - rss0,
                           self.log.between(w0, time.monotonic()), [m["reason"] for m in msgs if m["type"] == "hold"],

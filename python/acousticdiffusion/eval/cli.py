@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _models(args: argparse.Namespace) -> list[Path]:
-    from acousticdiffusion.resources import models_dir, resolve_model, resolve_model
+    from acousticdiffusion.resources import models_dir, resolve_model
 
     if args.model:
         return [resolve_model(str(m), "--model") for m in args.model]
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.eval import plots
     from acousticdiffusion.eval.offline import offline_tables, subset
-    from acousticdiffusion.resources import models_dir
+    from acousticdiffusion.resources import models_dir, resolve_model
     from acousticdiffusion.eval.report import markdown
     from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 
