@@ -138,7 +138,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
     errs = np.array([e for _, e in rows])
     metrics = {
         "scene": truth["scene"], "duration_s": float(poses[-1, 0]) if len(poses) else 0.0,
-        "plans": sum(p["type"] == "path" for p in plans), "holds": sum(p["type"] == "hold" for p in plans),
+        "plans": sum(p["type"] != "hold" for p in plans), "holds": sum(p["type"] == "hold" for p in plans),
         "mean_bearing_error_deg": float(errs.mean()) if errs.size else None,
         "within_30deg": float(np.mean(errs <= 30.0)) if errs.size else None,
         "start_distance_m": float(dist[0]) if callers else None, "final_distance_m": float(dist[-1]) if callers else None,
@@ -187,8 +187,8 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
         bev = np.load(belief)
         e = bev.shape[-1] * 0.25 / 2
         axes[1].imshow(bev[1], origin="lower", extent=(-e, e, -e, e), cmap="magma", vmin=-1, vmax=0)
-        last = [p for p in plans if p["type"] == "path"][-1]
-        q = np.asarray(last["path"])
+        last = ([p for p in plans if p["type"] == "path"] or [plans[-1]])[-1]
+        q = np.asarray(last["path"], dtype=np.float64).reshape(-1, 2)
         axes[1].plot(q[:, 0], q[:, 1], "w-", lw=2, label="last path")
         for s in truth["scene"]["sources"]:
             b = _bearing_to(last["pose"], s["x"], s["y"])
