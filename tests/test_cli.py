@@ -50,7 +50,7 @@ def test_config_lists_prints_and_copies_the_shipped_configs(tmp_path, capsys) ->
 
     assert cli.main(["config"]) == 0
     listed = [line.split("\t")[0] for line in capsys.readouterr().out.splitlines()]
-    assert listed == ["field", "policy", "robot", "synth"]
+    assert listed == ["field", "policy", "policy-occ", "robot", "synth"]
     assert cli.main(["config", "robot"]) == 0
     assert capsys.readouterr().out == shipped_config("robot").read_text()
     out = tmp_path / "robot.toml"
