@@ -129,5 +129,5 @@ def test_layout_version_mismatch_is_a_clear_error(cfg, tmp_path: Path) -> None: 
     m = json.loads((out / "manifest.json").read_text())
     m["layout_version"] = "ad-windows-0"
     (out / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(L.LayoutError, match="'ad-windows-0' does not match this code's 'ad-windows-1'"):
+    with pytest.raises(L.LayoutError, match="'ad-windows-0' does not match this code's 'ad-windows-2'"):
         load_dataset(out)
