@@ -10,6 +10,7 @@ from typing import Any
 
 from acousticdiffusion.dataset.recognition import RecognitionConfig
 from acousticdiffusion.expert.potential import ExpertConfig
+from acousticdiffusion.occupancy.lidar import LidarConfig
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.resources import shipped_config
 from acousticdiffusion.scenes.library import LibraryConfig
@@ -46,6 +47,7 @@ class SynthConfig:
     odas: OdasConfig = OdasConfig()
     dataset: ShardConfig = ShardConfig()
     recognition: RecognitionConfig = RecognitionConfig()
+    lidar: LidarConfig = LidarConfig()
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SynthConfig:
