@@ -93,18 +93,18 @@ def test_a_slow_plan_is_not_read_as_silent_inputs(monkeypatch) -> None:  # type:
     demo once drove 0.01 m in 10 s this way)."""
     import time
 
+    from acousticdiffusion.runtime.candidates import CandidatePlanner
     from acousticdiffusion.runtime.planner import PolicyPlanner
 
-    plan = PolicyPlanner.plan
+    for cls in (PolicyPlanner, CandidatePlanner):  # the default (candidates) and the one-draw planner
+        def slow_plan(self, *args, _plan=cls.plan, **kwargs):  # type: ignore[no-untyped-def]
+            time.sleep(0.5)
+            return _plan(self, *args, **kwargs)
 
-    def slow_plan(self, *args, **kwargs):  # type: ignore[no-untyped-def]
-        time.sleep(0.5)
-        return plan(self, *args, **kwargs)
-
-    monkeypatch.setattr(PolicyPlanner, "plan", slow_plan)
-    cfg = RuntimeConfig(runtime=LoopConfig(log_dir="", status_every_s=60.0))
+        monkeypatch.setattr(cls, "plan", slow_plan)
+    cfg = RuntimeConfig(runtime=LoopConfig(log_dir="", status_every_s=60.0), candidates=CandidateConfig(k=1))
     res = run_loopback(cfg, [(CAPTURE, EmulatorSettings(max_hops=500))])
-    paths = [(t, m) for t, m in res.messages if m["type"] == "path"]
+    paths = [(t, m) for t, m in res.messages if m["type"] in ("path", "stay", "rotate")]  # the planner's answers
     last_path = paths[-1][0] if paths else 0.0
     stale_holds = [m["reason"] for t, m in res.messages if m["type"] == "hold" and t < last_path  # while streaming
                    and ("no odometry" in m["reason"] or "no ODAS message" in m["reason"])]
