@@ -14,18 +14,16 @@ from __future__ import annotations
 import dataclasses
 import logging
 import queue
-import selectors
-import socket
-import threading
 import time
 from typing import Any
 
 from acousticdiffusion.errors import OccupancyError
 from acousticdiffusion.occupancy.grid import OccupancyGrid
 from acousticdiffusion.occupancy.wire import StreamDecoder, decode_datagram
-from acousticdiffusion.runtime.config import ObstacleConfig, listen_socket
+from acousticdiffusion.runtime.config import ObstacleConfig
 from acousticdiffusion.runtime.queues import drain
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
+from acousticdiffusion.runtime.sockfeed import Connection, SocketServer, sender_name
 from acousticdiffusion.runtime.timebase import TimeBase
 from acousticdiffusion.windows.assembler import OdomHistory
 
@@ -76,20 +74,17 @@ class GridArrival:
 
 
 class ObstacleFeed:
-    """Receives occupancy grids on a thread; ``drain()`` returns those since the last call."""
+    """Receives occupancy grids on a thread (``sockfeed.SocketServer``); ``drain()`` returns those since the
+    last call."""
 
     def __init__(self, cfg: ObstacleConfig) -> None:
         if cfg.transport not in ("udp", "tcp"):
             raise ValueError(f"ObstacleFeed handles udp and tcp, not {cfg.transport!r}")
         self.cfg = cfg
         self._q: queue.Queue[GridArrival] = queue.Queue()
-        self._stop = threading.Event()
         self.bad = RateLimitedLog(log, every_s=10.0, burst=3)
-        self._sock = listen_socket("obstacles", cfg.transport, cfg.host, cfg.port, MAX_TCP_SENDERS)
-        self.port = self._sock.getsockname()[1]
-        self._thread = threading.Thread(target=self._udp if cfg.transport == "udp" else self._tcp, name="obstacles",
-                                        daemon=True)
-        self._thread.start()
+        self._server = SocketServer("obstacles", cfg.transport, cfg.host, cfg.port, self, self.bad, log, MAX_TCP_SENDERS)
+        self.port = self._server.port
         log.info("obstacles: occupancy grids over %s on %s:%d", cfg.transport.upper(), cfg.host, self.port)
 
     @property
@@ -104,79 +99,32 @@ class ObstacleFeed:
             else:
                 self._q.put(GridArrival(now, it, sender))
 
-    def _udp(self) -> None:
-        while not self._stop.is_set():
-            try:
-                data, peer = self._sock.recvfrom(65536)
-            except socket.timeout:
-                continue
-            except OSError:
-                if self._stop.is_set():
-                    return
-                time.sleep(0.01)
-                continue
-            sender = f"{peer[0]}:{peer[1]}"
-            try:
-                if len(data) > self.cfg.max_message_bytes:
-                    self.bad.report("too-long", "obstacles: datagram from %s of %d bytes exceeds max_message_bytes",
-                                    sender, len(data))
-                    continue
-                self._take(decode_datagram(data), sender)
-            except Exception:  # never let one datagram stop the feed
-                self.bad.report("internal", "obstacles: unexpected error on a datagram from %s", sender,
-                                level=logging.ERROR)
+    # --- sockfeed.Handlers
 
-    def _tcp(self) -> None:
-        sel = selectors.DefaultSelector()
-        sel.register(self._sock, selectors.EVENT_READ)
-        conns: dict[socket.socket, tuple[str, StreamDecoder]] = {}
-        try:
-            while not self._stop.is_set():
-                for key, _ in sel.select(0.1):
-                    if key.fileobj is self._sock:
-                        try:
-                            conn, peer = self._sock.accept()
-                        except OSError:
-                            continue
-                        if len(conns) >= MAX_TCP_SENDERS:
-                            conn.close()
-                            self.bad.report("too-many", "obstacles: more than %d grid senders: connection refused",
-                                            MAX_TCP_SENDERS)
-                            continue
-                        conn.setblocking(False)
-                        conns[conn] = (f"{peer[0]}:{peer[1]}", StreamDecoder(self.cfg.max_message_bytes))
-                        sel.register(conn, selectors.EVENT_READ)
-                        continue
-                    conn = key.fileobj  # type: ignore[assignment]
-                    sender, dec = conns[conn]
-                    try:
-                        data = conn.recv(1 << 16)
-                    except (BlockingIOError, InterruptedError):
-                        continue
-                    except OSError:
-                        data = b""
-                    if not data:
-                        sel.unregister(conn)
-                        conns.pop(conn, None)
-                        conn.close()
-                        continue
-                    try:
-                        self._take(dec.feed(data), sender)
-                    except Exception:
-                        self.bad.report("internal", "obstacles: unexpected error on data from %s", sender,
-                                        level=logging.ERROR)
-        finally:
-            for c in conns:
-                c.close()
-            sel.close()
+    def datagram(self, data: bytes, peer: tuple[str, int]) -> None:
+        if len(data) > self.cfg.max_message_bytes:
+            self.bad.report("too-long", "obstacles: datagram from %s of %d bytes exceeds max_message_bytes",
+                            sender_name(peer), len(data))
+            return
+        self._take(decode_datagram(data), sender_name(peer))
+
+    def connected(self, peer: tuple[str, int], now: float) -> StreamDecoder:
+        return StreamDecoder(self.cfg.max_message_bytes)
+
+    def received(self, conn: Connection, data: bytes) -> None:
+        self._take(conn.state.feed(data), sender_name(conn.peer))
+
+    def disconnected(self, conn: Connection) -> None:
+        return None
+
+    def make_room(self, conns: list[Connection]) -> Connection | None:
+        return None  # full: a new grid sender is refused (the newest grid wins, whoever sends it)
 
     def drain(self) -> list[GridArrival]:
         return drain(self._q)
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        self._sock.close()
+        self._server.close()
 
 
 def open_obstacle_feed(cfg: ObstacleConfig) -> Any:

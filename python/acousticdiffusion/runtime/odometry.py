@@ -19,15 +19,13 @@ import json
 import logging
 import math
 import queue
-import selectors
-import socket
-import threading
 import time
 from collections.abc import Callable
 
-from acousticdiffusion.runtime.config import OdometryConfig, listen_socket
+from acousticdiffusion.runtime.config import OdometryConfig
 from acousticdiffusion.runtime.queues import drain
 from acousticdiffusion.runtime.ratelog import RateLimitedLog
+from acousticdiffusion.runtime.sockfeed import Connection, SocketServer, sender_name
 
 log = logging.getLogger(__name__)
 
@@ -141,35 +139,22 @@ class SenderPolicy:
             self.owner = None
 
 
-def _name(sender: object) -> str:
-    if isinstance(sender, tuple) and len(sender) >= 2:
-        return f"{sender[0]}:{sender[1]}"
-    return str(sender)
-
-
-class _TcpSender:
-    def __init__(self, sock: socket.socket, peer: tuple[str, int], lines: LineSplitter, now: float) -> None:
-        self.sock = sock
-        self.peer = peer
-        self.lines = lines
-        self.active = now  # last valid sample (or the connection time)
+_name = sender_name
 
 
 class OdometryFeed:
-    """Receives odometry on a thread; ``drain()`` returns the samples since the last call."""
+    """Receives odometry on a thread (``sockfeed.SocketServer``); ``drain()`` returns the samples since the
+    last call."""
 
     def __init__(self, cfg: OdometryConfig) -> None:
         if cfg.transport not in ("udp", "tcp"):
             raise ValueError(f"OdometryFeed handles udp and tcp, not {cfg.transport!r} (ROS 2 has its own bridge)")
         self.cfg = cfg
         self._q: queue.Queue[OdomSample] = queue.Queue()
-        self._stop = threading.Event()
         self.bad = RateLimitedLog(log, every_s=10.0, burst=3)
         self.policy = SenderPolicy(cfg.sender_timeout_s)
-        self._sock = listen_socket("odometry", cfg.transport, cfg.host, cfg.port, MAX_TCP_SENDERS)
-        self.port = self._sock.getsockname()[1]
-        self._thread = threading.Thread(target=self._udp if cfg.transport == "udp" else self._tcp, name="odometry", daemon=True)
-        self._thread.start()
+        self._server = SocketServer("odometry", cfg.transport, cfg.host, cfg.port, self, self.bad, log, MAX_TCP_SENDERS)
+        self.port = self._server.port
         log.info("odometry: JSON lines over %s on %s:%d", cfg.transport.upper(), cfg.host, self.port)
 
     @property
@@ -179,7 +164,7 @@ class OdometryFeed:
 
     @property
     def alive(self) -> bool:
-        return self._thread.is_alive()
+        return self._server.alive
 
     def _line(self, line: bytes, sender: object) -> bool:
         """One line from ``sender``; True when it was a sample that was taken."""
@@ -207,112 +192,36 @@ class OdometryFeed:
                             "dropped", _name(sender), self.cfg.max_line_bytes, n)
         return report
 
-    def _guarded(self, what: str, fn: Callable[[], None]) -> None:
-        """Run the handling of one input; whatever it raises is logged and the feed goes on."""
-        try:
-            fn()
-        except Exception:
-            self.bad.report("internal", "odometry: unexpected error handling %s (the feed goes on)", what,
-                            level=logging.ERROR)
-            log.debug("odometry: traceback", exc_info=True)
+    # --- sockfeed.Handlers
 
-    def _udp(self) -> None:
-        while not self._stop.is_set():
-            try:
-                data, sender = self._sock.recvfrom(65536)
-            except socket.timeout:
-                continue
-            except OSError:
-                if self._stop.is_set():
-                    return
-                time.sleep(0.01)  # e.g. an ICMP error queued on the socket: keep receiving
-                continue
+    def datagram(self, data: bytes, peer: tuple[str, int]) -> None:
+        splitter = LineSplitter(self.cfg.max_line_bytes, self._overlong(peer))
+        for line in splitter.feed(data + b"\n"):
+            self._line(line, peer)
 
-            def datagram(data: bytes = data, sender: object = sender) -> None:
-                splitter = LineSplitter(self.cfg.max_line_bytes, self._overlong(sender))
-                for line in splitter.feed(data + b"\n"):
-                    self._line(line, sender)
-
-            self._guarded(f"a datagram from {_name(sender)}", datagram)
-
-    def _tcp(self) -> None:
-        sel = selectors.DefaultSelector()
-        sel.register(self._sock, selectors.EVENT_READ)
-        senders: dict[socket.socket, _TcpSender] = {}
-        try:
-            while not self._stop.is_set():
-                try:
-                    ready = sel.select(0.1)
-                except OSError:
-                    if self._stop.is_set():
-                        return
-                    time.sleep(0.01)
-                    continue
-                for key, _ in ready:
-                    if key.fileobj is self._sock:
-                        self._guarded("a new connection", lambda: self._tcp_accept(sel, senders))
-                    else:
-                        s = senders.get(key.fileobj)  # type: ignore[call-overload]
-                        if s is not None:
-                            self._guarded(f"data from {_name(s.peer)}", lambda s=s: self._tcp_read(sel, senders, s))
-        finally:
-            for s in senders.values():
-                s.sock.close()
-            sel.close()
-
-    def _tcp_accept(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender]) -> None:
-        try:
-            conn, peer = self._sock.accept()
-        except (socket.timeout, BlockingIOError):
-            return
-        except OSError as exc:  # e.g. out of file descriptors: keep the listening socket
-            self.bad.report("accept", "odometry: cannot accept a connection: %s", exc)
-            time.sleep(0.05)
-            return
-        conn.setblocking(False)
-        now = time.monotonic()
-        if len(senders) >= MAX_TCP_SENDERS:
-            idle = min((s for s in senders.values() if s.peer != self.policy.owner), key=lambda s: s.active,
-                       default=None)
-            if idle is not None:
-                log.warning("odometry: %d senders connected; closing %s, idle longest", len(senders), _name(idle.peer))
-                self._tcp_close(sel, senders, idle)
-        senders[conn] = _TcpSender(conn, peer, LineSplitter(self.cfg.max_line_bytes, self._overlong(peer)), now)
-        sel.register(conn, selectors.EVENT_READ)
+    def connected(self, peer: tuple[str, int], now: float) -> LineSplitter:
         owner = self.policy.owner
         if owner is None or owner == peer:
             log.info("odometry: sender %s connected", _name(peer))
         else:
             log.info("odometry: sender %s connected; %s feeds odometry (this one takes over after %.2f s without a "
                      "sample from it)", _name(peer), _name(owner), self.cfg.sender_timeout_s)
+        return LineSplitter(self.cfg.max_line_bytes, self._overlong(peer))
 
-    def _tcp_read(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender], s: _TcpSender) -> None:
-        try:
-            data = s.sock.recv(65536)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError as exc:
-            log.info("odometry: sender %s: %s", _name(s.peer), exc)
-            data = b""
-        if not data:
-            log.info("odometry: sender %s disconnected", _name(s.peer))
-            self._tcp_close(sel, senders, s)
-            return
-        for line in s.lines.feed(data):
-            if self._line(line, s.peer):
-                s.active = time.monotonic()
+    def received(self, conn: Connection, data: bytes) -> None:
+        for line in conn.state.feed(data):
+            if self._line(line, conn.peer):
+                conn.active = time.monotonic()
 
-    def _tcp_close(self, sel: selectors.BaseSelector, senders: dict[socket.socket, _TcpSender], s: _TcpSender) -> None:
-        sel.unregister(s.sock)
-        senders.pop(s.sock, None)
-        s.sock.close()
-        self.policy.release(s.peer)
+    def disconnected(self, conn: Connection) -> None:
+        self.policy.release(conn.peer)
+
+    def make_room(self, conns: list[Connection]) -> Connection | None:
+        """Full: the sender idle longest goes (never the one feeding odometry)."""
+        return min((c for c in conns if c.peer != self.policy.owner), key=lambda c: c.active, default=None)
 
     def drain(self) -> list[OdomSample]:
         return drain(self._q)
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        self._sock.close()
-
+        self._server.close()
