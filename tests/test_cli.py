@@ -50,12 +50,15 @@ def test_config_lists_prints_and_copies_the_shipped_configs(tmp_path, capsys) ->
 
     assert cli.main(["config"]) == 0
     listed = [line.split("\t")[0] for line in capsys.readouterr().out.splitlines()]
-    assert listed == ["field", "policy", "policy-occ", "robot", "synth"]
+    assert listed == ["distill", "field", "policy", "policy-occ", "robot", "synth"]
     assert cli.main(["config", "robot"]) == 0
     assert capsys.readouterr().out == shipped_config("robot").read_text()
     out = tmp_path / "robot.toml"
     assert cli.main(["config", "robot", "--out", str(out)]) == 0
     assert RuntimeConfig.from_toml(out) == RuntimeConfig()  # the copy holds the built-in defaults
+    from acousticdiffusion.policy.training.distill import DistillConfig
+
+    assert DistillConfig.from_toml(shipped_config("distill")) == DistillConfig()
     assert cli.main(["config", "robot", "--out", str(out)]) == 2  # never over an existing file
     assert cli.main(["config", "robot", "--out", str(out), "--force"]) == 0
     assert cli.main(["config", "nope"]) == 2

@@ -15,7 +15,7 @@ def test_shipped_models_and_configs_live_inside_the_package() -> None:
     assert models_dir() == pkg / "models"
     assert shipped_models() == ["policy", "policy-eps", "recognizer/embedded", "recognizer/embedded-odas"]
     assert shipped_config("robot") == pkg / "configs" / "robot.toml" == shipped_config("robot.toml")
-    with pytest.raises(FileNotFoundError, match="shipped: field, policy, policy-occ, robot, synth"):
+    with pytest.raises(FileNotFoundError, match="shipped: distill, field, policy, policy-occ, robot, synth"):
         shipped_config("nope")
 
 

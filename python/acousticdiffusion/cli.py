@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "synth": ("acousticdiffusion.dataset.synth_cli", "synthesize a train or val split of training windows (sharded, resumable)"),
     "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),
     "train": ("acousticdiffusion.pipeline.train_cli", "train the diffusion policy on a synthesized dataset (resumable)"),
+    "distill": ("acousticdiffusion.pipeline.distill_cli", "distill an exported policy into a one-step student (resumable)"),
     "export": ("acousticdiffusion.pipeline.export_cli", "export a trained policy to ONNX for the torch-free runtime"),
     "evaluate-policy": ("acousticdiffusion.pipeline.evaluate_cli", "offline Tables II and III of exported policies on a val split"),
     "diagnose-policy": ("acousticdiffusion.pipeline.diagnose_cli", "where a policy's end-point bearing error comes from"),

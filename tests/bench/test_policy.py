@@ -1,10 +1,13 @@
-"""``acousticdiffusion bench policy --json`` times a full replan on both backends."""
+"""``acousticdiffusion bench policy --json`` times a whole replan of K candidates with both samplers
+(DDIM-16 and the one-step student) in the same run, and DDIM-16 on both backends."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+
+import pytest
 
 
 def test_bench_policy_prints_one_json_object(tmp_path) -> None:
@@ -14,10 +17,19 @@ def test_bench_policy_prints_one_json_object(tmp_path) -> None:
         capture_output=True, text=True, check=True, timeout=600,
     )
     r = json.loads(proc.stdout)
-    assert r["weights"] == "random" and r["ddim_steps"] == 16
-    for key in ("mean_ms", "p95_ms", "torch_mean_ms", "speedup_vs_torch", "encoder_ms", "denoiser_call_ms"):
-        assert r[key] > 0, key
-    assert r["mean_ms"] > r["encoder_ms"]
+    assert r["weights"] == "random" and r["k"] == 4 and r["threads"] >= 1
+    fast, slow = r["samplers"]["onestep"], r["samplers"]["ddim16"]
+    assert fast["network_calls"] == 1 and slow["network_calls"] == 16
+    for row in (fast, slow):
+        for key in ("mean_ms", "p50_ms", "p95_ms", "encoder_ms", "network_ms"):
+            assert row[key] > 0, key
+        assert row["mean_ms"] > row["encoder_ms"]
+    assert r["speedup_onestep_vs_ddim"] == pytest.approx(slow["mean_ms"] / fast["mean_ms"], rel=0.01)
+    assert r["speedup_onestep_vs_ddim"] > 3  # 16 batched calls against one small one, whatever the machine
+    assert r["paper_jetson"] == {"mean_ms": 6.07, "p95_ms": 12.67} and len(r["bars"]) == 3
+    k1 = r["ddim16_k1"]
+    for key in ("mean_ms", "p95_ms", "torch_mean_ms", "speedup_vs_torch", "denoiser_call_ms"):
+        assert k1[key] > 0, key
 
 
 def test_bench_policy_names_a_missing_model(tmp_path) -> None:

@@ -94,7 +94,13 @@ def test_eval_quick_writes_every_table_and_plot(tmp_path: Path) -> None:
     out = tmp_path / "docs"
     assert cli.main(["eval", "--quick", "--val", str(tmp_path / "val"), "--out", str(out)]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res["table5"]) == {"acousticdiffusion", "ad_paper", "astar", "rrtstar"}
+    # the default draws with the one-step student; the same planner with its DDIM-16 teacher beside it
+    assert set(res["table5"]) == {"acousticdiffusion", "ad_ddim", "ad_paper", "astar", "rrtstar"}
+    assert set(res["offline"]["models"]) == {"policy [onestep]", "policy", "policy-eps"}  # (results.json sorts keys)
+    assert res["offline"]["models"]["policy [onestep]"]["sampler"] == "onestep"
+    assert res["offline"]["models"]["policy"]["sampler"] == "ddim16"
+    assert res["offline"]["table4"]["model"] == "policy [onestep]" and res["offline"]["table4"]["sampler"] == "onestep"
+    assert [t["model"] for t in res["offline"]["table4_more"]] == ["policy"]  # its DDIM-16 teacher beside it
     for name, row in res["table5"].items():
         assert row["trials"] == 2 and row["plans"] > 5 and math.isfinite(row["mean_error_deg"]), name
     assert set(res["offline"]["table4"]["rows"]) == set(ABLATIONS)
@@ -102,6 +108,9 @@ def test_eval_quick_writes_every_table_and_plot(tmp_path: Path) -> None:
     for title in ("Table II", "Table III", "Table IV", "Table V", "Quick smoke run"):
         assert title in md
     assert "consistency" in res["figures"] and "Time pressed into obstacles" in md
+    assert "with the DDIM-16 teacher (ours)" in md and "One-step student against its DDIM-16 teacher" in md
+    # the runtime's default first in Table III, whatever the JSON's key order
+    assert md.index("| policy [onestep] (sample, onestep) |") < md.index("| policy (sample, ddim16) |")
     for png in res["figures"].values():
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 
@@ -115,3 +124,5 @@ def test_eval_keeps_the_sections_other_commands_write(tmp_path) -> None:  # type
     assert kept_sections(p) == "\n### Table VI: real ODAS in the loop\nrows\n"
     p.write_text("# Results\n\n### Table III\nold\n")
     assert kept_sections(p) == ""
+    p.write_text("# Results\n\n### Table V\nold\n\n### Issue 14: bars\nb\n\n### Table VI: x\nrows\n")
+    assert kept_sections(p) == "\n### Issue 14: bars\nb\n\n### Table VI: x\nrows\n"

@@ -31,6 +31,7 @@ def test_python_api_example_runs_as_written(tmp_path: Path) -> None:
         assert (tmp_path / folder).is_dir(), folder
     assert (tmp_path / "runs/api/val/manifest.json").is_file()
     assert (tmp_path / "runs/api/model/denoiser.onnx").is_file()
+    assert (tmp_path / "runs/api/model/onestep.onnx").is_file() and (tmp_path / "runs/api/distill/checkpoints/latest").is_file()
     lines = [ln.split() for ln in proc.stdout.splitlines() if ln.strip()]
     assert [ln[0] for ln in lines] == ["runs/api/model", "policy"], proc.stdout
     for _name, err, within in lines:

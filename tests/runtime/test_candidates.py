@@ -13,7 +13,7 @@ from acousticdiffusion.occupancy.grid import OccupancyGrid
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
 from acousticdiffusion.policy.normalize import RangeNormalizer
-from acousticdiffusion.policy.sampler import sample_candidates
+from acousticdiffusion.policy.sampler import SamplerSpec, sample_candidates
 from acousticdiffusion.runtime.candidates import CandidateConfig, CandidatePlanner, belief, mass_reached, retime
 from acousticdiffusion.windows import layout as L
 from acousticdiffusion.windows.builder import TrackView, WindowInputs
@@ -34,6 +34,7 @@ class FanPolicy:
 
     def __init__(self, angles: np.ndarray, length: float = 2.5) -> None:
         self.cfg, self.stats = CFG, STATS
+        self.sampler = SamplerSpec.ddim(CFG.inference_steps)
         self.x0 = STATS.traj.normalize(lines(angles, length))
         self.calls: list[int] = []
 
@@ -189,3 +190,14 @@ def test_a_new_preferred_track_forgets_the_path_being_driven() -> None:
     p.plan(dataclasses.replace(w0, preferred_track=3), np.random.default_rng(0))
     assert p._previous_here(dataclasses.replace(window(t=0.7), preferred_track=3)) is not None
     assert p._previous_here(dataclasses.replace(window(t=0.7), preferred_track=5)) is None
+
+
+def test_warm_start_and_inpainting_are_refused_with_the_one_step_sampler() -> None:
+    from acousticdiffusion.tomlconfig import ConfigError
+
+    pol = FanPolicy(ANGLES)
+    pol.sampler = SamplerSpec.parse("onestep")
+    for kw in ({"warm_start": True}, {"inpaint_prefix": 5}):
+        with pytest.raises(ConfigError, match=r"warm_start.*inpaint_prefix.*sampler = \"ddim16\""):
+            CandidatePlanner(pol, CandidateConfig(k=8, align=False, **kw))  # type: ignore[arg-type]
+    CandidatePlanner(pol, CandidateConfig(k=8, align=False))  # type: ignore[arg-type]  # the default options are fine

@@ -21,7 +21,7 @@ TARGETS: dict[str, tuple[str, str]] = {
     "odas": ("acousticdiffusion.bench.odas", "ODAS stream parser throughput vs Python's JSON decoder"),
     "planners": ("acousticdiffusion.bench.planners", "A* and RRT* latency, success and path length"),
     "synth": ("acousticdiffusion.bench.synth", "training-window synthesis throughput"),
-    "policy": ("acousticdiffusion.bench.policy", "policy replan latency, onnxruntime vs torch"),
+    "policy": ("acousticdiffusion.bench.policy", "policy replan latency: DDIM-16 vs the one-step student (K candidates), onnxruntime vs torch"),
     "runtime": ("acousticdiffusion.bench.runtime", "live runtime tick latency per stage and memory, emulated ODAS at real time"),
 }
 

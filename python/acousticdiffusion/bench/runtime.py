@@ -4,7 +4,9 @@ The runtime runs in this process on loopback (``runtime.loopback``): the ODAS em
 capture at real-time rate over TCP, odometry arrives at 50 Hz over UDP, the recognizer runs on its
 worker thread and paths go out over UDP. ``tick`` is end to end per 10 Hz tick: from taking the input
 that closes a tick to the path being published (ingest, field, window and, on replanning ticks, the
-whole policy). Reference in the same run: the paper's Jetson P95 (12.67 ms) and the goal (75 ms).
+whole policy). Reference in the same run: the paper's Jetson P95 (12.67 ms), the goals (75 ms; 15 ms with
+the one-step sampler, issue 15) and, with ``--reference-sampler ddim16``, the same session drawing with
+the DDIM teacher (its tick P95 and the ratio).
 
 ``--foxglove``: the same session again with the Foxglove sink observing the core (its WebSocket
 server on a free port with a client subscribed to every channel when the ``websockets`` package is
@@ -25,7 +27,10 @@ from pathlib import Path
 from typing import Any
 
 GOAL_P95_MS = 75.0
+GOAL_ONESTEP_P95_MS = 15.0
+"""Issue 15: tick P95 with the one-step sampler (the default) on the developer machine."""
 GOAL_RSS_MB = 500.0
+GOAL_ONESTEP_RSS_MB = 300.0
 PAPER_P95_MS = 12.67
 
 
@@ -33,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--capture", default="caller_vs_speaker", help="capture folder or scene name (default %(default)s)")
     parser.add_argument("--repeat", type=int, default=2, help="stream the capture this many times (default %(default)s)")
     parser.add_argument("--config", type=Path, default=None, help="runtime TOML (default: built-in defaults)")
+    parser.add_argument("--sampler", default=None, help="override [runtime] sampler (onestep, ddim16, ...)")
+    parser.add_argument("--reference-sampler", default=None,
+                        help="also run the same session with this sampler (e.g. ddim16) and print the ratio")
     parser.add_argument("--foxglove", action="store_true",
                         help="also run with the Foxglove view on (server + client + MCAP) and compare the tick P95")
 
@@ -137,11 +145,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from acousticdiffusion.runtime.config import RuntimeConfig
 
     cfg = RuntimeConfig.from_toml(args.config) if args.config else RuntimeConfig()
-    cfg = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, log_dir=""))
+    cfg = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, log_dir="",
+                                                               sampler=args.sampler or cfg.runtime.sampler))
     folder = resolve_capture(args.capture)
     st, res = _session(cfg, folder, args.repeat)
     tick = st["tick"]
     out: dict[str, Any] = {
+        "sampler": cfg.runtime.sampler, "candidates_k": cfg.candidates.k if cfg.candidates.enabled else 1,
         "capture": folder.name, "seconds_streamed": sum(r.hops for r in res.streams) * 128 / 16000,
         "plans": res.summary["plans"], "holds": sum(1 for _, m in res.messages if m["type"] == "hold"),
         "tick_mean_ms": tick["mean_ms"], "tick_p95_ms": tick["p95_ms"], "tick_max_ms": tick["max_ms"],
@@ -165,6 +175,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     out["tick_p95_vs_paper_jetson"] = tick["p95_ms"] / PAPER_P95_MS
     out["goal_rss_mb"] = GOAL_RSS_MB
     out["meets_goals"] = bool(tick["p95_ms"] < GOAL_P95_MS and out["peak_rss_mb"] < GOAL_RSS_MB)
+    if cfg.runtime.sampler == "onestep":
+        out["goal_onestep_tick_p95_ms"] = GOAL_ONESTEP_P95_MS
+        out["goal_onestep_rss_mb"] = GOAL_ONESTEP_RSS_MB
+        out["meets_onestep_goals"] = bool(tick["p95_ms"] <= GOAL_ONESTEP_P95_MS and out["peak_rss_mb"] <= GOAL_ONESTEP_RSS_MB)
+    if args.reference_sampler:
+        ref_cfg = dataclasses.replace(cfg, runtime=dataclasses.replace(cfg.runtime, sampler=args.reference_sampler))
+        ref, ref_res = _session(ref_cfg, folder, args.repeat)
+        out["reference_sampler"] = args.reference_sampler
+        out["reference_tick_p95_ms"] = ref["tick"]["p95_ms"]
+        out["reference_plan_mean_ms"] = ref.get("plan", {}).get("mean_ms")
+        out["reference_plans"] = ref_res.summary["plans"]
+        out["tick_p95_reference_over_this"] = ref["tick"]["p95_ms"] / tick["p95_ms"]
     if args.foxglove:
         out.update(_foxglove(cfg, folder, args.repeat, tick["p95_ms"]))
         again, _ = _session(cfg, folder, args.repeat)  # the baseline once more: how far two plain runs differ here

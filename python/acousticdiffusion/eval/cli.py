@@ -28,7 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--val", type=Path, default=Path("runs/data/val"), help="val split (made when missing)")
     parser.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--trials", type=int, default=20, help="closed-loop trials per planner (default %(default)s)")
+    parser.add_argument("--trials", type=int, default=40,
+                        help="closed-loop trials per planner (default %(default)s: with 20, the paired difference of two "
+                        "planners' final distance had a standard error of 0.16 m, more than the 0.1 m bars it decides)")
     parser.add_argument("--duration", type=float, default=30.0, help="seconds per closed-loop trial (default %(default)s)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--blind", default="policy",
@@ -77,8 +79,9 @@ def _val_windows(args: argparse.Namespace) -> tuple[str, dict]:
 
 
 def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, threads: int) -> tuple[dict[str, Any], Any, list]:
-    """Table V: the runtime's default planner (``model`` with the shipped ``[candidates]`` and the lidar
-    grid), the paper-faithful one (``blind``: one draw, aligned) and A* / RRT*, on the same trials."""
+    """Table V: the runtime's default planner (``model`` with the shipped ``[candidates]``, sampler and the
+    lidar grid), the same with the DDIM teacher when the default is the one-step student, the
+    paper-faithful one (``blind``: one draw, DDIM, aligned) and A* / RRT*, on the same trials."""
     from acousticdiffusion.dataset.config import SynthConfig, default_config_path
     from acousticdiffusion.eval.baselines import GridBaseline
     from acousticdiffusion.eval.closed_loop import TrialConfig, run_trial, table5
@@ -93,9 +96,11 @@ def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, thread
     cfg = SynthConfig.from_toml(default_config_path())
     lib = get_library(cfg.library, "val")
     rc = RuntimeConfig.from_toml(shipped_config("robot"))
-    ad_policy = OnnxPolicy(model, threads=threads)
+    ad_policy = OnnxPolicy(model, threads=threads, sampler=rc.runtime.sampler)
+    teacher = OnnxPolicy(model, threads=threads) if ad_policy.sampler.onestep else None
     paper = PolicyPlanner(OnnxPolicy(blind, threads=threads))
-    results: dict[str, list] = {"acousticdiffusion": [], "ad_paper": [], "astar": [], "rrtstar": []}
+    results: dict[str, list] = {"acousticdiffusion": [], **({"ad_ddim": []} if teacher else {}), "ad_paper": [],
+                                "astar": [], "rrtstar": []}
     scenes = []
     for i in range(trials):
         sc = make_scene(cfg, lib, 1000 + i, "female" if i % 2 == 0 else "male", i % 3 == 2)
@@ -104,6 +109,8 @@ def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, thread
         ad = CandidatePlanner(ad_policy, rc.candidates, robot_radius_m=rc.obstacles.robot_radius_m)  # fresh per trial
         planners = {"acousticdiffusion": ad, "ad_paper": paper, "astar": GridBaseline("astar", obstacles),
                     "rrtstar": GridBaseline("rrtstar", obstacles, seed=i)}
+        if teacher is not None:  # the same candidate planner drawing with the DDIM teacher (issue 15)
+            planners["ad_ddim"] = CandidatePlanner(teacher, rc.candidates, robot_radius_m=rc.obstacles.robot_radius_m)
         for name, pl in planners.items():
             results[name].append(run_trial(sc, lib, cfg, pl, TrialConfig(duration_s=duration_s, seed=i)))
         log.info("closed-loop trial %d/%d: %s", i + 1, trials,
@@ -111,8 +118,48 @@ def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, thread
     return table5(results), results, scenes
 
 
-KEPT_HEADINGS = ("\n### Table VI",)
-"""Sections of results.md that other commands write (Table VI: ``acousticdiffusion odas-loop``); eval keeps them."""
+def _shown(folder: Path) -> str:
+    """A shipped model as ``models/NAME`` (the same on every machine), any other folder as given."""
+    from acousticdiffusion.resources import models_dir
+
+    try:
+        return f"models/{folder.resolve().relative_to(models_dir().resolve())}"
+    except ValueError:
+        return str(folder)
+
+
+def sampled_policies(models: list[Path], threads: int, layout: str) -> dict[str, Any]:
+    """Every model with each of its samplers, by name: ``policy [onestep]`` for an attached one-step student,
+    ``policy`` for its DDIM; the runtime's default (the first model with the shipped sampler) first."""
+    from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
+    from acousticdiffusion.policy.sampler import ONESTEP
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    default = RuntimeConfig.from_toml(shipped_config("robot")).runtime.sampler
+    out: dict[str, Any] = {}
+    for m in models:
+        pol = OnnxPolicy(m, threads=threads, expect={"layout_version": layout})
+        if ONESTEP in pol.samplers():
+            fast = OnnxPolicy(m, threads=threads, expect={"layout_version": layout}, sampler=ONESTEP)
+            pair = [(f"{m.name} [{ONESTEP}]", fast), (m.name, pol)]
+            out.update(pair if default == ONESTEP else pair[::-1])
+        else:
+            out[m.name] = pol
+    return out
+
+
+def ablated(policies: dict[str, Any]) -> list[str]:
+    """Table IV's models: the runtime's default and, when it is a one-step student, its DDIM teacher."""
+    first = next(iter(policies))
+    pol = policies[first]
+    teacher = next((n for n, p in policies.items() if n != first and p.folder == pol.folder), None)
+    return [first] + ([teacher] if teacher is not None and pol.sampler.onestep else [])
+
+
+KEPT_HEADINGS = ("\n### Issue ", "\n### Table VI")
+"""Sections of results.md that eval does not write, kept from the first of them to the end: the issues'
+measured bars (written by hand from the commands they name) and Table VI (``acousticdiffusion odas-loop``)."""
 
 
 def kept_sections(path: Path) -> str:
@@ -142,8 +189,8 @@ def run(args: argparse.Namespace) -> int:
     layout, windows = _val_windows(args)
     val = args.val
     windows = subset(windows, QUICK_WINDOWS if args.quick else None)
-    policies = {m.name: OnnxPolicy(m, threads=args.threads, expect={"layout_version": layout}) for m in models}
-    off = offline_tables(policies, windows, args.seeds, models[0].name, progress=lambda s: log.info("offline: %s", s))
+    policies = sampled_policies(models, args.threads, layout)
+    off = offline_tables(policies, windows, args.seeds, ablated(policies), progress=lambda s: log.info("offline: %s", s))
     blind = resolve_model(args.blind, "--blind")
     t5, trials, scenes = closed_loop(models[0], blind, args.trials, args.duration, args.threads)
     img = args.out / "img"
@@ -151,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
             "error": plots.error_over_time(img / "eval_error.png", trials, args.duration),
             "consistency": plots.consistency(img / "eval_consistency.png", trials)}
     results = {"command": "acousticdiffusion eval" + (" --quick" if args.quick else ""), "val": str(val),
-               "models": {m.name: str(m) for m in models}, "blind": str(blind), "offline": off, "table5": t5,
+               "models": {m.name: _shown(m) for m in models}, "blind": _shown(blind), "offline": off, "table5": t5,
                "closed_loop": {"trials": args.trials, "duration_s": args.duration,
                                "per_trial": {n: [dataclasses.replace(t, plans=[]).summary() for t in ts] for n, ts in trials.items()}},
                "figures": {k: str(v.relative_to(args.out)) for k, v in figs.items()}, "wall_s": time.monotonic() - t0}

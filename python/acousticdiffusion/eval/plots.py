@@ -13,7 +13,7 @@ from acousticdiffusion.scenes.scene import Scene
 from acousticdiffusion.closedloop.follower import to_odom
 from acousticdiffusion.windows import layout as L
 
-COLORS = {"acousticdiffusion": "tab:blue", "ad_paper": "tab:purple", "astar": "tab:orange", "rrtstar": "tab:green"}
+COLORS = {"acousticdiffusion": "tab:blue", "ad_ddim": "tab:cyan", "ad_paper": "tab:purple", "astar": "tab:orange", "rrtstar": "tab:green"}
 ROLE_COLORS = {"caller": "tab:green", "competing": "tab:orange", "distractor": "tab:red"}
 
 
@@ -94,7 +94,7 @@ def consistency(path: Path, results: dict[str, list[TrialResult]]) -> Path:
     """CDF of the change of end-point bearing (odom frame) between successive plans, per policy planner."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for name in ("acousticdiffusion", "ad_paper"):
+    for name in ("acousticdiffusion", "ad_ddim", "ad_paper"):
         if name not in results:
             continue
         ch = np.sort(np.concatenate([t.bearing_changes for t in results[name]] or [np.zeros(0)]))

@@ -25,7 +25,7 @@ EXTRA_T5 = [("pressed_pct", "Time pressed into obstacles (% of trial time) ↓",
 
 
 def table4(t4: dict[str, Any], blind: tuple[str, dict[str, Any]] | None = None) -> list[str]:
-    lines = [f"### Table IV: conditioning ablations (model `{t4['model']}`)", "",
+    lines = [f"### Table IV: conditioning ablations (model `{t4['model']}`, sampler {t4.get('sampler', 'ddim16')})", "",
              "Inputs removed at inference time (`eval/ablation.py`). In our normalized BEV a flat belief is 0, so",
              "the prior and zero schemes differ only in the readouts and token values.", "",
              "| conditioning | bearing (deg) | paper | within 30 deg (%) | paper | roughness / expert |", "|---|---|---|---|---|---|"]
@@ -44,36 +44,41 @@ def table4(t4: dict[str, Any], blind: tuple[str, dict[str, Any]] | None = None) 
 
 
 def table5(t5: dict[str, Any], trials: int, duration_s: float) -> list[str]:
+    ours = [p for p in ("acousticdiffusion", "ad_ddim", "ad_paper") if p in t5]
+    label = {"acousticdiffusion": "AD, default (ours)", "ad_ddim": "AD, default with the DDIM-16 teacher (ours)",
+             "ad_paper": "AD, paper-faithful (ours)"}
     lines = [f"### Table V: closed loop ({trials} simulated trials of {duration_s:.0f} s per planner)", "",
              "Same scenes, start poses and simulator seeds for every planner (`eval/closed_loop.py`); bearing error",
              "is each plan's end-point bearing to the caller from the plan's pose (a plan that does not move points",
              "where the robot faces); windowed = minimum within each 10.24 s window, averaged. Compute: the policy's",
              "whole replan for AD, the search alone for A* / RRT* (their costmap build is reported in results.json).",
              "The simulator refuses any step into an obstacle and counts the refused 8 ms hops. **AD, default**: the",
-             "runtime's shipped planner (its default model, `[candidates]` of robot.toml) with the simulated 2-D lidar's",
-             "grid every 0.1 s (docs/simulator.md); **AD, paper-faithful**: the blind model, one draw, heading-aligned,",
-             "no grid (as in the paper); the baselines plan on the true costmap. Time pressed = refused hops x 8 ms over",
-             "the trial time; bearing change = |change| of the end point's odom-frame bearing between successive plans.", "",
-             "| metric | AD, default (ours) | AD, paper-faithful (ours) | paper | A* (ours) | paper | RRT* (ours) | paper (RRT) |",
-             "|---|---|---|---|---|---|---|---|"]
-    has_paper = "ad_paper" in t5
-    for key, label, d in T5_ROWS:
-        cells = [f"{t5['acousticdiffusion'][key]:.{d}f}", f"{t5['ad_paper'][key]:.{d}f}" if has_paper else ""]
-        for p in PLANNERS:
-            cells += ([] if p == "acousticdiffusion" else [f"{t5[p][key]:.{d}f}"]) + [f"{PAPER_T5[p][key]:.{d}f}"]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    order = ["acousticdiffusion", *(["ad_paper"] if has_paper else []), "astar", "rrtstar"]
-    for key, label, d in EXTRA_T5:
-        vals = {p: f"{t5[p][key]:.{d}f}" for p in order}
-        lines.append(f"| {label} | {vals['acousticdiffusion']} | {vals.get('ad_paper', '')} | | {vals['astar']} | | {vals['rrtstar']} | |")
+             "runtime's shipped planner (its default model and sampler, `[candidates]` of robot.toml) with the simulated",
+             "2-D lidar's grid every 0.1 s (docs/simulator.md); **with the DDIM-16 teacher**: the same planner drawing",
+             "its candidates with 16 DDIM steps instead of the one-step student (`[runtime] sampler = \"ddim16\"`);",
+             "**AD, paper-faithful**: the blind model, one draw, DDIM-16, heading-aligned, no grid (as in the paper);",
+             "the baselines plan on the true costmap. Time pressed = refused hops x 8 ms over the trial time; bearing",
+             "change = |change| of the end point's odom-frame bearing between successive plans.", "",
+             "| metric | " + " | ".join(label[p] for p in ours) + " | paper | A* (ours) | paper | RRT* (ours) | paper (RRT) |",
+             "|---|" + "---|" * len(ours) + "---|---|---|---|---|---|"]
+    for key, name, d in T5_ROWS:
+        cells = [f"{t5[p][key]:.{d}f}" for p in ours] + [f"{PAPER_T5['acousticdiffusion'][key]:.{d}f}"]
+        for p in PLANNERS[1:]:
+            cells += [f"{t5[p][key]:.{d}f}", f"{PAPER_T5[p][key]:.{d}f}"]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    order = [*ours, "astar", "rrtstar"]
+    for key, name, d in EXTRA_T5:
+        lines.append(f"| {name} | " + " | ".join(f"{t5[p][key]:.{d}f}" for p in ours)
+                     + f" | | {t5['astar'][key]:.{d}f} | | {t5['rrtstar'][key]:.{d}f} | |")
     a_fd, a_me = t5["astar"]["final_distance_mean_m"], t5["astar"]["mean_error_deg"]
     ratio = {p: (t5[p]["final_distance_mean_m"] / a_fd, t5[p]["mean_error_deg"] / a_me) for p in order}
     lines.append("| Final distance / A*'s, mean error / A*'s | " + " | ".join(
-        f"{ratio[p][0]:.2f}, {ratio[p][1]:.2f}" for p in order[:2]) + " | | 1.00, 1.00 | | "
+        f"{ratio[p][0]:.2f}, {ratio[p][1]:.2f}" for p in ours) + " | | 1.00, 1.00 | | "
         f"{ratio['rrtstar'][0]:.2f}, {ratio['rrtstar'][1]:.2f} | |")
-    lines.append(f"| Start distance, mean (m) | {t5['acousticdiffusion']['start_distance_mean_m']:.2f} | | | | | | |")
+    lines.append(f"| Start distance, mean (m) | {t5['acousticdiffusion']['start_distance_mean_m']:.2f} | "
+                 + "| " * (len(ours) - 1) + "| | | | | |")
     lines.append("| Hops pressed against an obstacle (8 ms each) | " + " | ".join(
-        str(t5[p]["blocked_hops"]) for p in order[:2]) + " | | " + " | | ".join(str(t5[p]["blocked_hops"]) for p in order[-2:]) + " | |")
+        str(t5[p]["blocked_hops"]) for p in ours) + " | | " + " | | ".join(str(t5[p]["blocked_hops"]) for p in order[-2:]) + " | |")
     ad, a, r = (t5[p] for p in PLANNERS)
     better = ad["mean_error_deg"] < min(a["mean_error_deg"], r["mean_error_deg"]) and \
         ad["final_distance_mean_m"] < min(a["final_distance_mean_m"], r["final_distance_mean_m"])
@@ -83,11 +88,30 @@ def table5(t5: dict[str, Any], trials: int, duration_s: float) -> list[str]:
                    f"distance on these trials (mean error AD {ad['mean_error_deg']:.1f} vs A* {a['mean_error_deg']:.1f} / "
                    f"RRT* {r['mean_error_deg']:.1f} deg; final distance {ad['final_distance_mean_m']:.2f} vs "
                    f"{a['final_distance_mean_m']:.2f} / {r['final_distance_mean_m']:.2f} m). The baselines are not tuned down.")]
+    if "ad_ddim" in t5:
+        dd = t5["ad_ddim"]
+        diff = [x - y for x, y in zip(ad["final_distance_per_trial"], dd["final_distance_per_trial"])]
+        n = len(diff)
+        mean = sum(diff) / n
+        sem = (sum((x - mean) ** 2 for x in diff) / (n - 1) / n) ** 0.5 if n > 1 else float("nan")
+        lines += ["", f"One-step student against its DDIM-16 teacher in the same planner: final distance "
+                      f"{ad['final_distance_mean_m']:.2f} vs {dd['final_distance_mean_m']:.2f} m (paired difference "
+                      f"{mean:+.3f} m, standard error {sem:.3f} m over {n} trials), mean error "
+                      f"{ad['mean_error_deg']:.1f} vs {dd['mean_error_deg']:.1f} deg, compute {ad['compute_mean_ms']:.1f} vs "
+                      f"{dd['compute_mean_ms']:.1f} ms per replan."]
     return lines
 
 
+def _ordered(off: dict[str, Any]) -> dict[str, Any]:
+    """The offline results with the models in reading order whatever the JSON's key order: the runtime's
+    default (Table IV's model) first, then the other Table IV models, then the rest by name."""
+    first = [off["table4"]["model"]] + [t["model"] for t in off.get("table4_more", [])] if "table4" in off else []
+    names = [n for n in first if n in off["models"]] + sorted(n for n in off["models"] if n not in first)
+    return {**off, "models": {n: off["models"][n] for n in names}}
+
+
 def markdown(results: dict[str, Any], quick: bool = False) -> str:
-    off = results["offline"]
+    off = _ordered(results["offline"])
     cl = results["closed_loop"]
     lines = ["# Results", "",
              f"Regenerate everything with `{results['command']}` ({results['wall_s'] / 60:.1f} min on the 2-core development VM).",
@@ -99,6 +123,8 @@ def markdown(results: dict[str, Any], quick: bool = False) -> str:
     blind = next(((n, m["table3"]) for n, m in off["models"].items() if n != off["table4"]["model"]
                   and not m.get("occupancy") and m["prediction"] == off["models"][off["table4"]["model"]]["prediction"]), None)
     lines += [""] + table4(off["table4"], blind if off["models"][off["table4"]["model"]].get("occupancy") else None)
+    for more in off.get("table4_more", []):
+        lines += [""] + table4(more)
     lines += [""] + table5(results["table5"], cl["trials"], cl["duration_s"])
     lines += ["", "### Figures", "",
               f"![closed-loop trajectories over AD's belief]({results['figures']['trajectories']})", "",

@@ -12,7 +12,8 @@ Each function is what the matching command runs (``synth``, ``train``, ``export`
     print(evaluate_policy([model], val)[str(model)]["table3"]["bearing_error_deg"])
 
 Importing this module imports neither torch nor transformers; ``train_policy`` and
-``export_policy`` need the ``train`` extra. The package also holds the commands over this API
+``export_policy`` need the ``train`` extra, and so do ``distill_policy`` and ``attach_onestep``
+(the one-step student of an exported teacher, docs/policy.md "Samplers"). The package also holds the commands over this API
 (``train_cli``, ``export_cli``, ``evaluate_cli``, ``diagnose_cli``): the top of the training stack.
 """
 
@@ -28,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from acousticdiffusion.dataset.config import SynthConfig
     from acousticdiffusion.policy.config import PolicyConfig
+    from acousticdiffusion.policy.training.distill import DistillConfig, DistillResult
     from acousticdiffusion.policy.training.train import TrainConfig, TrainResult
 
 log = logging.getLogger(__name__)
@@ -119,11 +121,45 @@ def export_policy(run: PathLike, out: PathLike, weights: str = "ema") -> Exporte
     return ExportedPolicy(Path(out), int(state["step"]), report)
 
 
+def distill_policy(teacher: PathLike, data: PathLike, out: PathLike, val: PathLike | None = None,
+                   config: DistillConfig | None = None, resume: bool = True, progress: bool = True) -> DistillResult:
+    """Distill the exported policy ``teacher`` (a folder or a shipped model name) into a one-step student
+    on the split ``data``; the teacher's draws and the student's checkpoints go to ``out`` (resumable)."""
+    from acousticdiffusion.dataset.shards import load_dataset
+    from acousticdiffusion.policy.data import policy_inputs
+    from acousticdiffusion.policy.training.distill import DistillConfig, distill, load_teacher
+    from acousticdiffusion.resources import resolve_model
+
+    folder = resolve_model(teacher, "teacher")
+    _, cfg, _, tmeta = load_teacher(folder)
+    manifest, windows = load_dataset(data)
+    if manifest.get("recognizer_backend") != tmeta.get("recognizer_backend"):
+        raise ValueError(f"{data}: made with recognizer_backend = {manifest.get('recognizer_backend')!r}, the teacher "
+                         f"with {tmeta.get('recognizer_backend')!r}: its latents would mean something else")
+    val_inputs = None
+    if val is not None:
+        _, vwin = load_dataset(val)
+        val_inputs = policy_inputs(vwin, cfg.occupancy)
+    meta = {"train_data": {"path": str(data), "windows": manifest.get("windows"), "seed": manifest.get("seed"),
+                           "config_hash": manifest.get("config_hash")}}
+    return distill(policy_inputs(windows, cfg.occupancy), val_inputs, folder, out, config or DistillConfig(),
+                   resume=resume, progress=progress, extra_meta=meta)
+
+
+def attach_onestep(run: PathLike, into: PathLike) -> dict[str, Any]:
+    """Export the student of distillation run ``run`` into the teacher's folder ``into`` (``onestep.onnx``,
+    listed in its ``policy.json``), so ``sampler = "onestep"`` can load it; returns its meta entry."""
+    from acousticdiffusion.policy.training.distill import attach_student
+
+    return attach_student(Path(run), Path(into))
+
+
 def evaluate_policy(models: Sequence[PathLike], val: PathLike, seeds: Sequence[int] = (0, 1, 2),
-                    threads: int = 2) -> dict[str, Any]:
+                    threads: int = 2, sampler: str | None = None) -> dict[str, Any]:
     """The paper's offline Tables II and III for exported policies on the split ``val``.
 
-    ``models`` are folders or shipped model names; returns ``{"models": {name: {"table2", "table3",
+    ``models`` are folders or shipped model names; ``sampler`` (``ddimN`` / ``onestep``) how they draw
+    (default: each model's own DDIM); returns ``{"models": {name: {"table2", "table3",
     ...}}, "expert": {...}, ...}`` with mean and sample std over ``seeds``.
     """
     from acousticdiffusion.dataset.shards import load_dataset
@@ -139,11 +175,12 @@ def evaluate_policy(models: Sequence[PathLike], val: PathLike, seeds: Sequence[i
                                                         "table2": table2([windows["target"]], windows)}}
     for ref in models:
         folder = resolve_model(ref, "models")
-        pol = OnnxPolicy(folder, threads=threads, expect={"layout_version": manifest["layout_version"]})
+        pol = OnnxPolicy(folder, threads=threads, expect={"layout_version": manifest["layout_version"]}, sampler=sampler)
         samples = []
         for seed in seeds:
-            log.info("sampling %s with seed %d", folder, seed)
-            samples.append(sample_split(pol, pol.cfg, pol.stats, windows, seed))
+            log.info("sampling %s (%s) with seed %d", folder, pol.sampler.name, seed)
+            samples.append(sample_split(pol, pol.cfg, pol.stats, windows, seed, sampler=pol.sampler))
         results["models"][str(ref)] = {"prediction": pol.cfg.prediction, "step": pol.meta.get("step"),
+                                       "sampler": pol.sampler.name,
                                        "table3": table3(samples, windows), "table2": table2(samples, windows)}
     return results

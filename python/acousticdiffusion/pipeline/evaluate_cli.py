@@ -24,17 +24,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="sampling seeds (default 0 1 2)")
     parser.add_argument("--out", type=Path, required=True, help="folder for results.json and results.md")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--sampler", default=None, help="ddimN or onestep (default: each model's own DDIM)")
 
 
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion import atomic
     from acousticdiffusion.pipeline import evaluate_policy
 
-    results = evaluate_policy(args.model, args.val, args.seeds, args.threads)
+    try:
+        results = evaluate_policy(args.model, args.val, args.seeds, args.threads, sampler=args.sampler)
+    except ValueError as exc:  # a bad --sampler, or a model without that sampler
+        log.error("%s", exc)
+        return 2
     atomic.write_json(args.out / "results.json", results)
     command = "acousticdiffusion evaluate-policy " + " ".join(
         [f"--model {m}" for m in args.model] + [f"--val {args.val}", "--seeds " + " ".join(map(str, args.seeds)),
-                                                f"--out {args.out}"])
+                                                f"--out {args.out}"] + ([f"--sampler {args.sampler}"] if args.sampler else []))
     atomic.write_text(args.out / "results.md", report(results, args.val, args.seeds, command))
     print(json.dumps({name: {k: m["table3"][k] for k in ("bearing_error_deg", "within_30deg_pct")}
                       for name, m in results["models"].items()}))

@@ -13,20 +13,20 @@ import numpy as np
 
 from acousticdiffusion import metrics as M
 from acousticdiffusion.policy.data import policy_inputs
-from acousticdiffusion.policy.sampler import Backend, sample_paths
+from acousticdiffusion.policy.sampler import Backend, SamplerSpec, sample_paths
 from acousticdiffusion.windows import layout as L
 
 
 def sample_split(backend: Backend, cfg: Any, stats: Any, windows: dict[str, np.ndarray], seed: int,
-                 batch: int = 64) -> np.ndarray:
-    """(N, horizon, 2) sampled paths for every window, one seed."""
+                 batch: int = 64, sampler: SamplerSpec | None = None) -> np.ndarray:
+    """(N, horizon, 2) sampled paths for every window, one seed (``sampler``: default the config's DDIM)."""
     inputs = policy_inputs(windows, cfg.occupancy)
     rng = np.random.default_rng(seed)
     out = []
     for i in range(0, inputs["bev"].shape[0], batch):
         sl = slice(i, i + batch)
         paths, _ = sample_paths(backend, cfg, stats, inputs["bev"][sl], inputs["doa"][sl], inputs["ego"][sl],
-                                inputs["latent"][sl], rng)
+                                inputs["latent"][sl], rng, sampler=sampler)
         out.append(paths)
     return np.concatenate(out)
 

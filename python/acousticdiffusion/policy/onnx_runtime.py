@@ -11,6 +11,7 @@ from acousticdiffusion.errors import PolicyMismatchError
 from acousticdiffusion.onnx_session import cpu_session
 from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
+from acousticdiffusion.policy.sampler import ONESTEP, SamplerSpec
 from acousticdiffusion.windows.layout import model_layout_ok
 
 log = logging.getLogger(__name__)
@@ -19,12 +20,18 @@ MODEL_FORMAT = "acousticdiffusion-policy-onnx/1"
 ENCODER_FILE, DENOISER_FILE, META_FILE = "encoder.onnx", "denoiser.onnx", "policy.json"
 WEIGHTS_FILE = "weights.safetensors"
 """The exported weights for torch users (benchmarks, fine-tuning); the runtime never reads them."""
+ONESTEP_FILE, ONESTEP_WEIGHTS_FILE = "onestep.onnx", "onestep.safetensors"
+"""The distilled one-step student attached to a teacher (``acousticdiffusion distill``): its graph
+(sample, cond) -> x0 and its torch weights; ``policy.json`` lists it under ``samplers``."""
 
 
 class OnnxPolicy:
-    """Encoders + denoiser graphs; implements the ``sampler.Backend`` interface."""
+    """Encoders + denoiser graphs (+ the one-step student where one is attached); implements the
+    ``sampler.Backend`` interface. ``sampler`` (``ddimN`` or ``onestep``; default the model's own DDIM
+    steps) is how the planners and ``evaluate`` draw from it."""
 
-    def __init__(self, folder: str | Path, threads: int = 2, expect: dict | None = None) -> None:
+    def __init__(self, folder: str | Path, threads: int = 2, expect: dict | None = None,
+                 sampler: str | None = None) -> None:
         folder = Path(folder)
         meta_path = folder / META_FILE
         if not meta_path.exists():
@@ -42,8 +49,31 @@ class OnnxPolicy:
                 raise PolicyMismatchError(f"{meta_path}: the policy was trained with {key} = {got!r}, "
                                           f"but this runtime uses {want!r}")
         self.stats = Stats.from_dict(self.meta["stats"])
+        self.folder = folder
+        self.sampler = SamplerSpec.parse(sampler, "sampler", self.cfg.train_timesteps) if sampler is not None \
+            else SamplerSpec.ddim(self.cfg.inference_steps)
         self.encoder = cpu_session(folder / ENCODER_FILE, threads)
         self.denoiser = cpu_session(folder / DENOISER_FILE, threads)
+        self.student = None
+        if self.sampler.onestep:
+            entry = self.samplers().get(ONESTEP)
+            if entry is None:
+                raise PolicyMismatchError(f"{folder}: sampler = 'onestep', but no one-step student is attached to this "
+                                          f"policy (its samplers: {sorted(self.samplers())}); use sampler = "
+                                          f"'ddim{self.cfg.inference_steps}', or distill one: acousticdiffusion distill "
+                                          f"--teacher {folder} ...")
+            self.student = cpu_session(folder / entry.get("file", ONESTEP_FILE), threads)
+
+    def samplers(self) -> dict[str, dict]:
+        """The samplers this folder can run: its DDIM (always) and the attached students by name."""
+        out: dict[str, dict] = {f"ddim{self.cfg.inference_steps}": {}}
+        out.update(self.meta.get("samplers") or {})
+        return out
+
+    def onestep(self, sample, cond):  # type: ignore[no-untyped-def]
+        if self.student is None:
+            raise PolicyMismatchError(f"{self.folder}: loaded with sampler = {self.sampler.name!r}, not 'onestep'")
+        return self.student.run(None, {"sample": sample, "cond": cond})[0]
 
     def condition(self, bev, doa, ego, latent):  # type: ignore[no-untyped-def]
         cond, source = self.encoder.run(None, {"bev": bev, "doa": doa, "ego": ego, "latent": latent})

@@ -47,7 +47,8 @@ def tables_2_3(results: dict[str, Any]) -> list[str]:
     lines = ["### Table III: prediction target", "",
               "The expert column scores the supervision itself on the same windows: the ceiling an imitating",
               "policy can reach on this data (the paper does not report it).", "",
-              "| metric | " + " | ".join(f"{name} ({m['prediction']}) | paper" for name, m in results["models"].items())
+              "| metric | " + " | ".join(f"{name} ({m['prediction']}, {m.get('sampler', 'ddim16')}) | paper"
+                                         for name, m in results["models"].items())
               + " | expert |", "|---|" + "---|---|" * len(results["models"]) + "---|"]
     keys = [("bearing_error_deg", "Bearing error (deg) ↓", 2), ("caller_directed_pct", "Caller-directed (%) ↑", 2),
             ("within_30deg_pct", "Within 30 deg (%) ↑", 2), ("ade_m", "ADE (m) ↓", 3), ("fde_m", "FDE (m) ↓", 3),

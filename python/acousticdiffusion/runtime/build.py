@@ -29,8 +29,10 @@ def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
 def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> Planner:
     folder = resolve_model(cfg.runtime.policy, "[runtime] policy")
     policy = OnnxPolicy(folder, threads=cfg.runtime.policy_threads,
-                        expect={"recognizer_backend": recognizer_backend, "layout_version": LAYOUT_VERSION})
-    log.info("policy %s (step %s, %s prediction)", folder, policy.meta.get("step"), policy.cfg.prediction)
+                        expect={"recognizer_backend": recognizer_backend, "layout_version": LAYOUT_VERSION},
+                        sampler=cfg.runtime.sampler)
+    log.info("policy %s (step %s, %s prediction, sampler %s)", folder, policy.meta.get("step"), policy.cfg.prediction,
+             policy.sampler.name)
     if not cfg.candidates.enabled:
         return PolicyPlanner(policy, align=cfg.runtime.align)
     return CandidatePlanner(policy, dataclasses.replace(cfg.candidates, align=cfg.runtime.align),

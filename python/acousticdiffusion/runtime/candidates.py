@@ -153,6 +153,9 @@ class CandidatePlanner:
     name = "acousticdiffusion"
 
     def __init__(self, policy: OnnxPolicy, cfg: CandidateConfig, robot_radius_m: float | None = None) -> None:
+        if policy.sampler.onestep and (cfg.warm_start or cfg.inpaint_prefix):
+            raise ConfigError("[candidates] `warm_start` / `inpaint_prefix` need a diffusion sampler: set "
+                              "[runtime] sampler = \"ddim16\" (the one-step student has no intermediate steps)")
         self.policy = policy
         self.cfg = cfg
         self.radius = cfg.robot_radius_m if robot_radius_m is None else robot_radius_m
@@ -181,7 +184,8 @@ class CandidatePlanner:
         warm = prev if (cfg.warm_start and prev is not None) else None
         prefix = prev[:cfg.inpaint_prefix] if (cfg.inpaint_prefix and prev is not None) else None
         paths, source = sample_candidates(timed, self.policy.cfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
-                                          ins["latent"], cfg.k, rng, warm=warm, warm_t=cfg.warm_t, prefix=prefix)
+                                          ins["latent"], cfg.k, rng, warm=warm, warm_t=cfg.warm_t, prefix=prefix,
+                                          sampler=self.policy.sampler)
         t1 = time.perf_counter()
         cands = paths.astype(np.float64)
         angles = np.zeros(cfg.k)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
+from acousticdiffusion.policy.sampler import SamplerSpec
 from acousticdiffusion.runtime.candidates import CandidateConfig
 from acousticdiffusion.tomlconfig import ConfigError, load_tables
 from acousticdiffusion.windows.builder import WindowConfig
@@ -76,7 +77,13 @@ class LoopConfig:
 
     policy: str = "policy"
     """Exported policy folder (``acousticdiffusion export``), relative to the current directory, or the
-    name of a shipped model (``policy``, ``policy-eps``; see ``acousticdiffusion.resources``)."""
+    name of a shipped model (``policy``, ``policy-eps``; see ``acousticdiffusion.resources``). The
+    default ``sampler`` needs a one-step student attached to it (``policy`` has one; ``policy-eps`` only
+    runs ``ddimN``)."""
+    sampler: str = "onestep"
+    """How the policy draws its paths: ``onestep`` (the distilled one-step student attached to the policy,
+    the default) or ``ddimN`` (N DDIM steps of the diffusion teacher; ``ddim16`` is the paper's sampler).
+    docs/policy.md "Samplers"."""
     recognizer: str = ""
     """Recognizer checkpoint folder; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the shipped embedded one."""
     policy_threads: int = 2
@@ -112,6 +119,10 @@ class LoopConfig:
                 raise ConfigError(f"[runtime] `{name}` = {v!r}: must be a finite number >= 0")
         _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
                   "recognizer_hop_s", "odom_stale_s", "odas_stale_s", "status_every_s")
+        try:
+            SamplerSpec.parse(self.sampler, "[runtime] sampler")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         if self.min_replan_s > self.replan_period_s:
             raise ConfigError(f"[runtime] `min_replan_s` = {self.min_replan_s!r}: must not exceed "
                               f"`replan_period_s` = {self.replan_period_s!r}")

@@ -73,6 +73,12 @@ class TimedBackend:
         self.denoiser_s += time.perf_counter() - t0
         return out
 
+    def onestep(self, sample, cond):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        out = self.backend.onestep(sample, cond)
+        self.denoiser_s += time.perf_counter() - t0
+        return out
+
 
 class PolicyPlanner:
     """The exported diffusion policy (onnxruntime) + 16-step DDIM + post-sampling heading alignment."""
@@ -91,7 +97,7 @@ class PolicyPlanner:
         t0 = time.perf_counter()
         ins = policy_inputs({k: np.asarray(v)[None] for k, v in window.arrays.items()}, self.policy.cfg.occupancy)
         paths, source = sample_paths(timed, self.policy.cfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
-                                     ins["latent"], rng)
+                                     ins["latent"], rng, sampler=self.policy.sampler)
         t1 = time.perf_counter()
         path, angle = paths[0], 0.0
         if self.align and window.tracks:

@@ -129,23 +129,22 @@ def _ckpt_dir(out: Path, step: int) -> Path:
     return out / "checkpoints" / f"step-{step:07d}"
 
 
-def save_checkpoint(out: Path, step: int, net: PolicyNet, ema: Ema, opt: torch.optim.Optimizer,
-                    cfg: PolicyConfig, tcfg: TrainConfig, stats: Stats, history: list[dict], keep: int,
-                    extra_meta: dict | None = None) -> Path:
-    """Write a checkpoint folder atomically (temp folder + rename), then point ``latest`` at it."""
+def write_checkpoint(out: Path, step: int, tensors: dict[str, dict[str, torch.Tensor]], blob: dict, state: dict,
+                     keep: int, fmt: str = CHECKPOINT_FORMAT) -> Path:
+    """Write ``out/checkpoints/step-NNNNNNN/`` atomically (temp folder + fsync + rename), then point
+    ``latest`` at it and keep the last ``keep``: ``tensors`` by file stem (safetensors), ``blob``
+    (``optim.pt``: optimizer and EMA state) and ``state`` (``state.json``, with ``format`` and ``step``)."""
     from safetensors.torch import save_file
 
     final = _ckpt_dir(out, step)
     tmp = final.with_name(final.name + f".tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    meta = {"format": CHECKPOINT_FORMAT, "step": str(step)}
-    save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(tmp / "model.safetensors"), meta)
-    save_file({k: v.detach().cpu().contiguous() for k, v in ema.model.state_dict().items()}, str(tmp / "ema.safetensors"), meta)
-    torch.save({"optimizer": opt.state_dict(), "ema": ema.state_dict(), "step": step}, tmp / "optim.pt")
-    state = {"format": CHECKPOINT_FORMAT, "step": step, "policy": cfg.to_dict(), "train": dataclasses.asdict(tcfg),
-             "stats": stats.to_dict(), "history": history, **(extra_meta or {})}
-    (tmp / "state.json").write_text(json.dumps(state, indent=2))
+    meta = {"format": fmt, "step": str(step)}
+    for stem, weights in tensors.items():
+        save_file({k: v.detach().cpu().contiguous() for k, v in weights.items()}, str(tmp / f"{stem}.safetensors"), meta)
+    torch.save(blob, tmp / "optim.pt")
+    (tmp / "state.json").write_text(json.dumps({"format": fmt, "step": step, **state}, indent=2))
     for f in tmp.iterdir():
         with open(f, "rb") as fh:
             os.fsync(fh.fileno())
@@ -159,6 +158,16 @@ def save_checkpoint(out: Path, step: int, net: PolicyNet, ema: Ema, opt: torch.o
     return final
 
 
+def save_checkpoint(out: Path, step: int, net: PolicyNet, ema: Ema, opt: torch.optim.Optimizer,
+                    cfg: PolicyConfig, tcfg: TrainConfig, stats: Stats, history: list[dict], keep: int,
+                    extra_meta: dict | None = None) -> Path:
+    """A training checkpoint: model and EMA weights, optimizer, configs, statistics and history."""
+    state = {"policy": cfg.to_dict(), "train": dataclasses.asdict(tcfg), "stats": stats.to_dict(), "history": history,
+             **(extra_meta or {})}
+    return write_checkpoint(out, step, {"model": net.state_dict(), "ema": ema.model.state_dict()},
+                            {"optimizer": opt.state_dict(), "ema": ema.state_dict(), "step": step}, state, keep)
+
+
 def latest_checkpoint(out: Path) -> Path | None:
     pointer = out / "checkpoints" / "latest"
     if not pointer.exists():
@@ -169,10 +178,10 @@ def latest_checkpoint(out: Path) -> Path | None:
     return path
 
 
-def read_state(ckpt: Path) -> dict:
+def read_state(ckpt: Path, fmt: str = CHECKPOINT_FORMAT) -> dict:
     state = json.loads((ckpt / "state.json").read_text())
-    if state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{ckpt}: checkpoint format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
+    if state.get("format") != fmt:
+        raise ValueError(f"{ckpt}: checkpoint format {state.get('format')!r}, expected {fmt!r}")
     return state
 
 
