@@ -359,6 +359,7 @@ def write_student(student: OneStepStudent, cfg: PolicyConfig, into: Path, entry:
 
     from safetensors.torch import save_file
 
+    from acousticdiffusion.onnx_session import cpu_session
     from acousticdiffusion.policy.onnx_runtime import ONESTEP_FILE, ONESTEP_WEIGHTS_FILE, OnnxPolicy
     from acousticdiffusion.policy.sampler import ONESTEP
 
@@ -377,15 +378,14 @@ def write_student(student: OneStepStudent, cfg: PolicyConfig, into: Path, entry:
     hidden = [m.out_features for m in student.body if isinstance(m, nn.Linear)]
     entry = {**entry, "file": ONESTEP_FILE, "weights": ONESTEP_WEIGHTS_FILE,
              "student": {"kind": "mlp", "hidden": hidden, "basis": student.terms}}
-    meta = json.loads((into / META_FILE).read_text())
-    meta["samplers"] = {**(meta.get("samplers") or {}), ONESTEP: entry}
-    atomic.write_json(into / META_FILE, meta)
-    pol = OnnxPolicy(into, threads=1, sampler=ONESTEP)
     g = torch.Generator().manual_seed(1)
     sample, cond = torch.randn(3, cfg.horizon, cfg.action_dim, generator=g), torch.randn(3, cfg.cond_dim, generator=g)
     with torch.no_grad():
         want = student(sample, cond).numpy()
-    entry["parity_max_abs"] = float(np.abs(pol.onestep(sample.numpy(), cond.numpy()) - want).max())
-    meta["samplers"][ONESTEP] = entry
+    got = cpu_session(into / ONESTEP_FILE, 1).run(None, {"sample": sample.numpy(), "cond": cond.numpy()})[0]
+    entry["parity_max_abs"] = float(np.abs(got - want).max())
+    meta = json.loads((into / META_FILE).read_text())
+    meta["samplers"] = {**(meta.get("samplers") or {}), ONESTEP: entry}
     atomic.write_json(into / META_FILE, meta)
+    OnnxPolicy(into, threads=1, sampler=ONESTEP)  # the folder loads with the sampler it now lists
     return entry
