@@ -106,6 +106,25 @@ def load_tables(cls: type[T], path: str | Path) -> T:
     return cls(**{name: load(kind, path, name) for name, kind in kinds.items()})
 
 
+def check_numbers(table: str, obj: object, *names: str, strict: bool = True) -> None:
+    """Each named field of ``obj`` is a finite number ``> 0`` (``strict``) or ``>= 0``; else a
+    :class:`ConfigError` naming ``[table]``, the key and its value."""
+    for name in names:
+        v = getattr(obj, name)
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and (v > 0 if strict else v >= 0)
+        if not ok:
+            raise ConfigError(f"[{table}] `{name}` = {v!r}: must be a finite number {'>' if strict else '>='} 0")
+
+
+def check_int(table: str, obj: object, name: str, lo: int, hi: int | None = None, note: str = "") -> None:
+    """Field ``name`` of ``obj`` is an integer in ``lo..hi`` (no upper bound when ``hi`` is None);
+    ``note`` explains the range in the error."""
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
+        span = f"in {lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ConfigError(f"[{table}] `{name}` = {v!r}: must be an integer {span}{f' ({note})' if note else ''}")
+
+
 def to_toml(obj: Any, section: str | None = None) -> str:
     """Render a flat dataclass as TOML (floats written so that they read back identically)."""
     lines = [f"[{section}]"] if section else []

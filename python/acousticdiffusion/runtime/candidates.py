@@ -36,7 +36,7 @@ from acousticdiffusion.policy.data import policy_inputs
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 from acousticdiffusion.policy.sampler import sample_candidates
 from acousticdiffusion.runtime.planner import PlannerResult, TimedBackend, attraction_posterior
-from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.tomlconfig import ConfigError, check_int, check_numbers, load
 from acousticdiffusion.windows import layout as L
 from acousticdiffusion.windows.builder import WindowInputs
 
@@ -74,22 +74,12 @@ class CandidateConfig:
     gate_deg: float = 30.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.k, bool) or not isinstance(self.k, int) or not 1 <= self.k <= 64:
-            raise ConfigError(f"[candidates] `k` = {self.k!r}: must be an integer in 1..64")
-        if isinstance(self.inpaint_prefix, bool) or not isinstance(self.inpaint_prefix, int) \
-                or not 0 <= self.inpaint_prefix < L.TRAJ_STEPS:
-            raise ConfigError(f"[candidates] `inpaint_prefix` = {self.inpaint_prefix!r}: must be an integer in "
-                              f"0..{L.TRAJ_STEPS - 1}")
-        if isinstance(self.warm_t, bool) or not isinstance(self.warm_t, int) or not 1 <= self.warm_t <= 99:
-            raise ConfigError(f"[candidates] `warm_t` = {self.warm_t!r}: must be an integer in 1..99")
-        for name in ("robot_radius_m", "mass_radius_m", "v_max", "gate_deg"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"[candidates] `{name}` = {v!r}: must be a finite number > 0")
-        for name in ("mass_weight", "consistency_weight", "stay_below_m", "confident_min", "min_attraction"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"[candidates] `{name}` = {v!r}: must be a finite number >= 0")
+        check_int("candidates", self, "k", 1, 64)
+        check_int("candidates", self, "inpaint_prefix", 0, L.TRAJ_STEPS - 1)
+        check_int("candidates", self, "warm_t", 1, 99)
+        check_numbers("candidates", self, "robot_radius_m", "mass_radius_m", "v_max", "gate_deg")
+        check_numbers("candidates", self, "mass_weight", "consistency_weight", "stay_below_m", "confident_min",
+                      "min_attraction", strict=False)
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "candidates") -> CandidateConfig:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import errno
-import math
 import socket
 from pathlib import Path
 
@@ -18,17 +17,10 @@ from acousticdiffusion import _core
 from acousticdiffusion.odas.link_config import ListenerSettings, OdasConfig
 from acousticdiffusion.policy.sampler import SamplerSpec
 from acousticdiffusion.runtime.candidates import CandidateConfig
-from acousticdiffusion.tomlconfig import ConfigError, load_tables
+from acousticdiffusion.tomlconfig import ConfigError, check_int, check_numbers, load_tables
 from acousticdiffusion.windows.builder import WindowConfig
 
 TRANSPORTS = ("udp", "tcp", "ros2")
-
-
-def _positive(table: str, obj: object, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ConfigError(f"[{table}] `{name}` = {v!r}: must be a finite number > 0")
 
 
 def check_host(table: str, host: str) -> None:
@@ -113,11 +105,8 @@ class LoopConfig:
     status_every_s: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("inherit_within_deg", "inherit_for_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"[runtime] `{name}` = {v!r}: must be a finite number >= 0")
-        _positive("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
+        check_numbers("runtime", self, "inherit_within_deg", "inherit_for_s", strict=False)
+        check_numbers("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
                   "recognizer_hop_s", "odom_stale_s", "odas_stale_s", "status_every_s")
         try:
             SamplerSpec.parse(self.sampler, "[runtime] sampler")
@@ -149,10 +138,8 @@ class OdometryConfig:
             raise ConfigError(f"[odometry] `transport` = {self.transport!r}: must be one of {TRANSPORTS}")
         check_host("odometry", self.host)
         check_port("odometry", "port", self.port)
-        if isinstance(self.max_line_bytes, bool) or not isinstance(self.max_line_bytes, int) \
-                or not 64 <= self.max_line_bytes <= 1 << 20:
-            raise ConfigError(f"[odometry] `max_line_bytes` = {self.max_line_bytes!r}: must be an integer in 64..1048576")
-        _positive("odometry", self, "sender_timeout_s")
+        check_int("odometry", self, "max_line_bytes", 64, 1 << 20)
+        check_numbers("odometry", self, "sender_timeout_s")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,11 +187,8 @@ class ObstacleConfig:
             raise ConfigError(f"[obstacles] `transport` = {self.transport!r}: must be one of {OBSTACLE_TRANSPORTS}")
         check_host("obstacles", self.host)
         check_port("obstacles", "port", self.port)
-        if isinstance(self.max_message_bytes, bool) or not isinstance(self.max_message_bytes, int) \
-                or not 64 <= self.max_message_bytes <= 1 << 24:
-            raise ConfigError(f"[obstacles] `max_message_bytes` = {self.max_message_bytes!r}: must be an integer "
-                              "in 64..16777216")
-        _positive("obstacles", self, "max_age_s", "robot_radius_m")
+        check_int("obstacles", self, "max_message_bytes", 64, 1 << 24)
+        check_numbers("obstacles", self, "max_age_s", "robot_radius_m")
 
     @property
     def required(self) -> bool:

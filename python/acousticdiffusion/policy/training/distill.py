@@ -22,7 +22,6 @@ import dataclasses
 import hashlib
 import json
 import logging
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -41,7 +40,7 @@ from acousticdiffusion.policy.training.ema import Ema
 from acousticdiffusion.policy.training.network import PolicyNet
 from acousticdiffusion.policy.training.student import OneStepStudent
 from acousticdiffusion.policy.training.train import latest_checkpoint, lr_factor, read_state, write_checkpoint
-from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.tomlconfig import ConfigError, check_int, check_numbers, load
 
 log = logging.getLogger(__name__)
 
@@ -85,15 +84,11 @@ class DistillConfig:
             raise ConfigError(f"[distill] `device` = {self.device!r}: must be 'cpu' or 'cuda[:N]'")
         for name in ("draws", "teacher_steps", "chunk_windows", "steps", "batch_size", "ckpt_every", "val_every",
                      "keep_checkpoints", "threads"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-                raise ConfigError(f"[distill] `{name}` = {v!r}: must be an integer > 0")
-        if isinstance(self.basis, bool) or not isinstance(self.basis, int) or not 1 <= self.basis <= 80:
-            raise ConfigError(f"[distill] `basis` = {self.basis!r}: must be an integer in 1..80 (the horizon)")
+            check_int("distill", self, name, 1)
+        check_int("distill", self, "basis", 1, 80, "the horizon")
         if not self.hidden or any(isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.hidden):
             raise ConfigError(f"[distill] `hidden` = {list(self.hidden)!r}: give one or more positive integer widths")
-        if not (isinstance(self.lr, (int, float)) and math.isfinite(self.lr) and self.lr > 0):
-            raise ConfigError(f"[distill] `lr` = {self.lr!r}: must be a finite number > 0")
+        check_numbers("distill", self, "lr")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> DistillConfig:

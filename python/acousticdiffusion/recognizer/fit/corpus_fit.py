@@ -36,6 +36,7 @@ from acousticdiffusion.recognizer.fit.corpus_tracks import corpus_tracks
 from acousticdiffusion.recognizer.fit.embedded import embedded_checkpoint, featurize
 from acousticdiffusion.recognizer.fit.logistic import LogisticModel, balanced_threshold, fit_logistic
 from acousticdiffusion.recognizer.track_speech import TRACK_FEATURES, TrackSpeechSpec, clip_track_features
+from acousticdiffusion.tomlconfig import ConfigError, check_int, check_numbers
 
 log = logging.getLogger(__name__)
 
@@ -57,11 +58,12 @@ class CorpusFitConfig:
     threads: int = 1
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.leak < 1.0:
-            raise ValueError(f"CorpusFitConfig.leak = {self.leak}: must be in [0, 1)")
-        if self.hop_s <= 0 or self.batch < 1 or self.threads < 1:
-            raise ValueError(f"CorpusFitConfig: hop_s = {self.hop_s} must be > 0, batch = {self.batch} and "
-                             f"threads = {self.threads} >= 1")
+        check_numbers("fit", self, "speech_l2", "track_l2", "distress_l2", "leak", strict=False)
+        check_numbers("fit", self, "hop_s")
+        check_int("fit", self, "batch", 1)
+        check_int("fit", self, "threads", 1)
+        if not self.leak < 1.0:
+            raise ConfigError(f"[fit] `leak` = {self.leak!r}: must be in [0, 1) (1 never forgets)")
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
