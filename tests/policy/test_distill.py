@@ -118,7 +118,7 @@ def test_teacher_draws_are_what_the_ddim_sampler_draws(teacher) -> None:  # type
     idx = np.arange(3)
     rng = np.random.default_rng(5)
     paths, _ = sample_paths(TorchBackend(net), cfg, stats, data["bev"][idx], data["doa"][idx], data["ego"][idx],
-                            data["latent"][idx], rng, steps=4)
+                            data["latent"][idx], rng, sampler=SamplerSpec.ddim(4))
     noise = np.random.default_rng(5).standard_normal((3, 1, cfg.horizon, cfg.action_dim)).astype(np.float32)
     cond, x0 = teacher_draws(net, cfg, stats, data, idx, noise, 4)
     np.testing.assert_allclose(stats.traj.unnormalize(x0[:, 0]), paths, atol=1e-4)
@@ -176,6 +176,19 @@ def test_attaching_the_student_makes_the_onestep_sampler_loadable(teacher, tmp_p
     paths, _ = sample_candidates(pol, pol.cfg, pol.stats, data["bev"][:1], data["doa"][:1], data["ego"][:1],
                                  data["latent"][:1], 4, np.random.default_rng(0), sampler=pol.sampler)
     assert paths.shape == (4, SMALL.horizon, 2) and np.isfinite(paths).all()
+    # the same folder with the teacher's DDIM shares the graphs' sessions and draws as a fresh load does
+    ddim = pol.with_sampler(None)
+    assert ddim.encoder is pol.encoder and ddim.denoiser is pol.denoiser and ddim.student is None
+    assert ddim.sampler.name == "ddim16" and pol.sampler.onestep  # the original keeps its sampler
+    fresh = OnnxPolicy(into, threads=1)
+    args = (data["bev"][:1], data["doa"][:1], data["ego"][:1], data["latent"][:1], 3)
+    a, _ = sample_candidates(ddim, ddim.cfg, ddim.stats, *args, np.random.default_rng(1), sampler=ddim.sampler)
+    b, _ = sample_candidates(fresh, fresh.cfg, fresh.stats, *args, np.random.default_rng(1), sampler=fresh.sampler)
+    np.testing.assert_array_equal(a, b)
+    back = ddim.with_sampler("onestep")
+    assert back.student is not None and back.encoder is pol.encoder
+    with pytest.raises(PolicyMismatchError, match="no one-step student"):
+        OnnxPolicy(folder, threads=1).with_sampler("onestep")  # the teacher folder has none attached
     # another teacher (other graphs) refuses the student
     other = tmp_path / "other"
     torch.manual_seed(1)

@@ -97,7 +97,7 @@ def closed_loop(model: Path, blind: Path, trials: int, duration_s: float, thread
     lib = get_library(cfg.library, "val")
     rc = RuntimeConfig.from_toml(shipped_config("robot"))
     ad_policy = OnnxPolicy(model, threads=threads, sampler=rc.runtime.sampler)
-    teacher = OnnxPolicy(model, threads=threads) if ad_policy.sampler.onestep else None
+    teacher = ad_policy.with_sampler(None) if ad_policy.sampler.onestep else None
     paper = PolicyPlanner(OnnxPolicy(blind, threads=threads))
     results: dict[str, list] = {"acousticdiffusion": [], **({"ad_ddim": []} if teacher else {}), "ad_paper": [],
                                 "astar": [], "rrtstar": []}
@@ -141,7 +141,7 @@ def sampled_policies(models: list[Path], threads: int, layout: str) -> dict[str,
     for m in models:
         pol = OnnxPolicy(m, threads=threads, expect={"layout_version": layout})
         if ONESTEP in pol.samplers():
-            fast = OnnxPolicy(m, threads=threads, expect={"layout_version": layout}, sampler=ONESTEP)
+            fast = pol.with_sampler(ONESTEP)
             pair = [(f"{m.name} [{ONESTEP}]", fast), (m.name, pol)]
             out.update(pair if default == ONESTEP else pair[::-1])
         else:

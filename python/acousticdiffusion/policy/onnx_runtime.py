@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 from pathlib import Path
@@ -50,19 +51,30 @@ class OnnxPolicy:
                                           f"but this runtime uses {want!r}")
         self.stats = Stats.from_dict(self.meta["stats"])
         self.folder = folder
-        self.sampler = SamplerSpec.parse(sampler, "sampler", self.cfg.train_timesteps) if sampler is not None \
-            else SamplerSpec.ddim(self.cfg.inference_steps)
+        self.threads = threads
         self.encoder = cpu_session(folder / ENCODER_FILE, threads)
         self.denoiser = cpu_session(folder / DENOISER_FILE, threads)
+        self._use(sampler)
+
+    def _use(self, sampler: str | None) -> None:
+        self.sampler = SamplerSpec.parse(sampler, "sampler", self.cfg.train_timesteps) if sampler is not None \
+            else SamplerSpec.ddim(self.cfg.inference_steps)
         self.student = None
         if self.sampler.onestep:
             entry = self.samplers().get(ONESTEP)
             if entry is None:
-                raise PolicyMismatchError(f"{folder}: sampler = 'onestep', but no one-step student is attached to this "
-                                          f"policy (its samplers: {sorted(self.samplers())}); use sampler = "
+                raise PolicyMismatchError(f"{self.folder}: sampler = 'onestep', but no one-step student is attached to "
+                                          f"this policy (its samplers: {sorted(self.samplers())}); use sampler = "
                                           f"'ddim{self.cfg.inference_steps}', or distill one: acousticdiffusion distill "
-                                          f"--teacher {folder} ...")
-            self.student = cpu_session(folder / entry.get("file", ONESTEP_FILE), threads)
+                                          f"--teacher {self.folder} ...")
+            self.student = cpu_session(self.folder / entry.get("file", ONESTEP_FILE), self.threads)
+
+    def with_sampler(self, sampler: str | None) -> OnnxPolicy:
+        """The same policy drawing with another sampler, sharing this one's encoder and denoiser sessions
+        (one copy of the graphs in memory; ``None``: the model's own DDIM)."""
+        other = copy.copy(self)
+        other._use(sampler)
+        return other
 
     def samplers(self) -> dict[str, dict]:
         """The samplers this folder can run: its DDIM (always) and the attached students by name."""

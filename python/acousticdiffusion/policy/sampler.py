@@ -74,32 +74,29 @@ def _onestep(backend: Backend, noise: np.ndarray, cond: np.ndarray) -> np.ndarra
 
 def sample_paths(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.ArrayLike, doa: npt.ArrayLike,
                  ego: npt.ArrayLike, latent: npt.ArrayLike, rng: np.random.Generator,
-                 steps: int | None = None, sampler: SamplerSpec | None = None
-                 ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+                 sampler: SamplerSpec | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """Paths (B, horizon, 2) in metres (robot frame) and learned source positions (B, 2).
 
-    ``sampler`` defaults to DDIM with ``steps`` (or the config's ``inference_steps``) steps; the same
-    noise is drawn from ``rng`` whichever sampler runs."""
+    ``sampler`` defaults to DDIM with the config's ``inference_steps``; the same noise is drawn from
+    ``rng`` whichever sampler runs."""
     bev = np.asarray(bev, F32)
     cond, source = backend.condition(bev, np.asarray(doa, F32), stats.normalize_ego(ego), np.asarray(latent, F32))
     noise = rng.standard_normal((bev.shape[0], cfg.horizon, cfg.action_dim)).astype(F32)
     if sampler is not None and sampler.onestep:
         return stats.traj.unnormalize(_onestep(backend, noise, cond)), source.astype(F32)
-    if sampler is not None:
-        steps = sampler.steps
+    steps = sampler.steps if sampler is not None else cfg.inference_steps
 
     def denoise(x: np.ndarray, t: int) -> np.ndarray:
         return backend.denoise(x, np.asarray([t], dtype=np.int64), cond)
 
-    x = ddim_sample(denoise, noise, cfg.train_timesteps, steps or cfg.inference_steps, cfg.prediction, cfg.clip_sample)
+    x = ddim_sample(denoise, noise, cfg.train_timesteps, steps, cfg.prediction, cfg.clip_sample)
     return stats.traj.unnormalize(x), source.astype(F32)
 
 
 def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.ArrayLike, doa: npt.ArrayLike,
                       ego: npt.ArrayLike, latent: npt.ArrayLike, k: int, rng: np.random.Generator,
                       warm: npt.ArrayLike | None = None, warm_t: int = 50, prefix: npt.ArrayLike | None = None,
-                      steps: int | None = None, sampler: SamplerSpec | None = None
-                      ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+                      sampler: SamplerSpec | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """``k`` paths (k, horizon, 2) in metres for one window (inputs with a leading axis of 1): one encoder
     call, then one batched denoiser call per DDIM step (or one batched student call with the
     ``onestep`` sampler); and the learned source position (2,).
@@ -122,7 +119,7 @@ def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: np
     noise = rng.standard_normal((k, cfg.horizon, cfg.action_dim)).astype(F32)
     if onestep:
         return stats.traj.unnormalize(_onestep(backend, noise, condk)), source[0].astype(F32)
-    n_steps = sampler.steps if sampler is not None else (steps or cfg.inference_steps)
+    n_steps = sampler.steps if sampler is not None else cfg.inference_steps
     acp = alphas_cumprod(cfg.train_timesteps)
     ts = ddim_timesteps(cfg.train_timesteps, n_steps)
     x = noise
