@@ -13,9 +13,13 @@ from acousticdiffusion.resources import resolve_model
 logging.basicConfig(level=logging.WARNING)
 trials = int(sys.argv[1]); duration = float(sys.argv[2]); out = sys.argv[3]; variants = sys.argv[4].split(",")
 model = sys.argv[5] if len(sys.argv) > 5 else "policy"
+sampler = sys.argv[6] if len(sys.argv) > 6 else None  # e.g. "onestep" (the runtime's default); None: the model's DDIM
 cfg = SynthConfig.from_toml(default_config_path())
 lib = get_library(cfg.library, "val")
-pol = OnnxPolicy(resolve_model(model), threads=2)
+pol = OnnxPolicy(resolve_model(model), threads=2, sampler=sampler)
+from acousticdiffusion.resources import shipped_config
+from acousticdiffusion.runtime.config import RuntimeConfig
+RC = RuntimeConfig.from_toml(shipped_config("robot")).candidates  # the shipped [candidates]
 V = {
  "paper": lambda: PolicyPlanner(pol),
  "k1": lambda: CandidatePlanner(pol, CandidateConfig(k=1, consistency_weight=0, confident_min=9)),
@@ -30,6 +34,11 @@ V = {
  "k4w": lambda: CandidatePlanner(pol, CandidateConfig(warm_start=True)),
  "k4w0": lambda: CandidatePlanner(pol, CandidateConfig(warm_start=True, consistency_weight=0.0)),
  "k1w": lambda: CandidatePlanner(pol, CandidateConfig(k=1, consistency_weight=0, warm_start=True, confident_min=9)),
+ "rt": lambda: CandidatePlanner(pol, RC),
+ "rtn": lambda: CandidatePlanner(pol, dataclasses.replace(RC, carry_noise=True)),
+ "rtn0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, carry_noise=True, consistency_weight=0.0)),
+ "rtn2": lambda: CandidatePlanner(pol, dataclasses.replace(RC, carry_noise=True, consistency_weight=2.0)),
+ "rtc2": lambda: CandidatePlanner(pol, dataclasses.replace(RC, consistency_weight=2.0)),
  "k1i": lambda: CandidatePlanner(pol, CandidateConfig(k=1, consistency_weight=0, inpaint_prefix=7, confident_min=9)),
 }
 res = {v: [] for v in variants}

@@ -201,3 +201,51 @@ def test_warm_start_and_inpainting_are_refused_with_the_one_step_sampler() -> No
         with pytest.raises(ConfigError, match=r"warm_start.*inpaint_prefix.*sampler = \"ddim16\""):
             CandidatePlanner(pol, CandidateConfig(k=8, align=False, **kw))  # type: ignore[arg-type]
     CandidatePlanner(pol, CandidateConfig(k=8, align=False))  # type: ignore[arg-type]  # the default options are fine
+
+
+class NoiseFanPolicy(FanPolicy):
+    """A one-step stand-in: candidate i's line points along the sign of its noise's first value
+    (0 deg if positive, 90 deg if not), and every noise it is given is recorded."""
+
+    def __init__(self) -> None:
+        super().__init__(ANGLES)
+        self.sampler = SamplerSpec.parse("onestep")
+        self.seen: list[np.ndarray] = []
+
+    def onestep(self, sample, cond):  # type: ignore[no-untyped-def]
+        self.seen.append(sample.copy())
+        ends = np.where(sample[:, 0, 0] > 0, 0.0, math.pi / 2)
+        return STATS.traj.normalize(lines(ends))
+
+
+def test_carried_noise_starts_the_next_plan_from_the_chosen_candidate() -> None:
+    pol = NoiseFanPolicy()
+    p = CandidatePlanner(pol, CandidateConfig(k=4, align=False, carry_noise=True, consistency_weight=0.0))  # type: ignore[arg-type]
+    p.plan(window(t=0.0, peak=(0.0, 2.5)), np.random.default_rng(0))  # the 90 deg candidates reach the belief
+    first = pol.seen[-1]
+    best = int(np.argmax(first[:, 0, 0] <= 0))  # the first 90 deg candidate wins the tie
+    p.plan(window(t=0.7, peak=(0.0, 2.5)), np.random.default_rng(1))
+    second = pol.seen[-1]
+    np.testing.assert_array_equal(second[0], first[best])  # candidate 0 carries the chosen noise
+    fresh = np.random.default_rng(1).standard_normal(second.shape).astype(np.float32)
+    np.testing.assert_array_equal(second[1:], fresh[1:])  # the others are the plan's own draws
+    # a new target carries nothing; without the option nothing is carried either
+    p.plan(dataclasses.replace(window(t=1.4), preferred_track=7), np.random.default_rng(2))
+    np.testing.assert_array_equal(pol.seen[-1], np.random.default_rng(2).standard_normal(second.shape).astype(np.float32))
+    q = CandidatePlanner(pol, CandidateConfig(k=4, align=False))  # type: ignore[arg-type]
+    q.plan(window(t=0.0, peak=(0.0, 2.5)), np.random.default_rng(0))
+    q.plan(window(t=0.7, peak=(0.0, 2.5)), np.random.default_rng(1))
+    np.testing.assert_array_equal(pol.seen[-1], fresh)
+
+
+def test_sample_candidates_takes_explicit_noise_of_the_right_shape() -> None:
+    pol = NoiseFanPolicy()
+    ins = [np.zeros((1, *s), np.float32) for s in ((6, 64, 64), (10, 4, 8), (60,), (128,))]
+    noise = np.ones((3, 80, 2), np.float32)
+    noise[1] = -1.0
+    paths, _ = sample_candidates(pol, CFG, STATS, *ins, k=3, rng=None, sampler=pol.sampler, noise=noise)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(pol.seen[-1], noise)
+    assert np.allclose(paths, lines(np.array([0.0, math.pi / 2, 0.0])), atol=1e-5)
+    for bad in (np.ones((2, 80, 2)), np.full((3, 80, 2), np.nan)):
+        with pytest.raises(ValueError, match=r"noise: expected finite values of shape \(3, 80, 2\)"):
+            sample_candidates(pol, CFG, STATS, *ins, k=3, rng=np.random.default_rng(0), sampler=pol.sampler, noise=bad)

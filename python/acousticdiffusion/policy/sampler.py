@@ -96,7 +96,7 @@ def sample_paths(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.Arr
 def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: npt.ArrayLike, doa: npt.ArrayLike,
                       ego: npt.ArrayLike, latent: npt.ArrayLike, k: int, rng: np.random.Generator,
                       warm: npt.ArrayLike | None = None, warm_t: int = 50, prefix: npt.ArrayLike | None = None,
-                      sampler: SamplerSpec | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+                      sampler: SamplerSpec | None = None, noise: npt.ArrayLike | None = None) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
     """``k`` paths (k, horizon, 2) in metres for one window (inputs with a leading axis of 1): one encoder
     call, then one batched denoiser call per DDIM step (or one batched student call with the
     ``onestep`` sampler); and the learned source position (2,).
@@ -105,7 +105,9 @@ def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: np
     timestep ``warm_t`` (its own noise) and runs the DDIM steps at or below it. ``prefix`` (P, 2),
     metres: inpainting: after every step the first P waypoints are replaced by ``prefix`` noised to the
     step's level (exactly ``prefix`` after the last step). Both need a diffusion sampler: the one-step
-    student has no intermediate steps to warm-start or inpaint (a ``ValueError``)."""
+    student has no intermediate steps to warm-start or inpaint (a ``ValueError``). ``noise`` (k, horizon,
+    2): the candidates' starting noise instead of drawing it from ``rng`` (``rng`` is then not used), so
+    a caller can carry a chosen candidate's noise into the next plan."""
     onestep = sampler is not None and sampler.onestep
     if onestep and (warm is not None or prefix is not None):
         raise ValueError("warm start and inpainting need a ddimN sampler: the one-step student has no intermediate steps")
@@ -116,7 +118,13 @@ def sample_candidates(backend: Backend, cfg: PolicyConfig, stats: Stats, bev: np
         raise ValueError(f"sample_candidates takes one window, got a batch of {bev.shape[0]}")
     cond, source = backend.condition(bev, np.asarray(doa, F32), stats.normalize_ego(ego), np.asarray(latent, F32))
     condk = np.repeat(cond, k, axis=0)
-    noise = rng.standard_normal((k, cfg.horizon, cfg.action_dim)).astype(F32)
+    shape = (k, cfg.horizon, cfg.action_dim)
+    if noise is None:
+        noise = rng.standard_normal(shape).astype(F32)
+    else:
+        noise = np.asarray(noise, F32)
+        if noise.shape != shape or not np.isfinite(noise).all():
+            raise ValueError(f"noise: expected finite values of shape {shape}, got {noise.shape}")
     if onestep:
         return stats.traj.unnormalize(_onestep(backend, noise, condk)), source[0].astype(F32)
     n_steps = sampler.steps if sampler is not None else cfg.inference_steps

@@ -41,6 +41,7 @@ from acousticdiffusion.windows import layout as L
 from acousticdiffusion.windows.builder import WindowInputs
 
 F64 = npt.NDArray[np.float64]
+F32 = npt.NDArray[np.float32]
 _CONF = READOUT_FIELDS.index("confidence")
 _BEARING = READOUT_FIELDS.index("bearing")
 
@@ -64,6 +65,9 @@ class CandidateConfig:
     """Warm start: the previous plan is noised to this timestep (of 100) and denoised from there."""
     inpaint_prefix: int = 0
     """Waypoints (0.1 s each) fixed to the previous plan while sampling (0: off)."""
+    carry_noise: bool = False
+    """Candidate 0 of each plan starts from the noise of the previous plan's chosen candidate (same
+    target); the others draw fresh noise. Works with every sampler (the one-step student included)."""
     stay_below_m: float = 0.1
     """A chosen path whose farthest point is closer than this is an explicit ``stay``."""
     confident_min: float = 0.35
@@ -135,6 +139,7 @@ class _Previous:
     t: float
     path_odom: F64  # (horizon, 2) the chosen path, odom frame
     target: int | None  # the preferred track it was planned for
+    noise: F32 | None = None  # (horizon, 2) the starting noise of the chosen candidate
 
 
 class CandidatePlanner:
@@ -173,9 +178,13 @@ class CandidatePlanner:
         prev = self._previous_here(window)
         warm = prev if (cfg.warm_start and prev is not None) else None
         prefix = prev[:cfg.inpaint_prefix] if (cfg.inpaint_prefix and prev is not None) else None
-        paths, source = sample_candidates(timed, self.policy.cfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
+        pcfg = self.policy.cfg
+        noise = rng.standard_normal((cfg.k, pcfg.horizon, pcfg.action_dim)).astype(np.float32)
+        if cfg.carry_noise and prev is not None and self._prev is not None and self._prev.noise is not None:
+            noise[0] = self._prev.noise
+        paths, source = sample_candidates(timed, pcfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
                                           ins["latent"], cfg.k, rng, warm=warm, warm_t=cfg.warm_t, prefix=prefix,
-                                          sampler=self.policy.sampler)
+                                          sampler=self.policy.sampler, noise=noise)
         t1 = time.perf_counter()
         cands = paths.astype(np.float64)
         angles = np.zeros(cfg.k)
@@ -219,6 +228,6 @@ class CandidatePlanner:
                                  reason=f"stay: no caller (the policy's path reaches {reach:.2f} m)")
         if readout[_CONF] >= cfg.confident_min:
             path = retime(path, cfg.v_max)
-        self._prev = _Previous(window.t, to_odom(window.pose, path), window.preferred_track)
+        self._prev = _Previous(window.t, to_odom(window.pose, path), window.preferred_track, noise[best].copy())
         return PlannerResult(path.astype(np.float32), src, float(angles[best]), stages,
                              candidates=int(cfg.k), rejected=int((~free).sum()))
