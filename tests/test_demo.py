@@ -27,6 +27,11 @@ def test_demo_closes_the_loop_and_writes_the_report(tmp_path: Path, capsys) -> N
     assert len(received) >= 10
     assert [(p["seq"], p["t"]) for p in received] == [(p["seq"], p["t"]) for p in published[: len(received)]]
     assert {"tick", "plan", "denoiser", "encoder"} <= set(m["latency"]["stages"])
+    # the simulated robot's lidar fed the runtime's [obstacles] over UDP (about every 0.1 s of scene);
+    # the replay above reproduced every plan from those grids
+    grids = sum('"type": "grid"' in line for line in (tmp_path / "run" / "inputs.jsonl").read_text().splitlines())
+    assert grids >= 50, grids
+    assert "[obstacles]" in (tmp_path / "robot.toml").read_text()
     png = (tmp_path / "demo.png").read_bytes()
     assert png[:4] == b"\x89PNG" and len(png) > 20_000
     report = (tmp_path / "report.md").read_text()

@@ -43,7 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--caller", choices=("female", "male", "none"), default="female")
     parser.add_argument("--competing", action="store_true", help="add a competing calm speaker")
     parser.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
-    parser.add_argument("--policy", default="policy", help="exported policy folder or shipped model name (default: the shipped `policy`)")
+    parser.add_argument("--policy", default=None,
+                        help="exported policy folder or shipped model name (default: the runtime's, robot.toml [runtime] policy)")
     from acousticdiffusion.runtime.viz.options import DEFAULT_PORT, port_number
 
     parser.add_argument("--foxglove", nargs="?", const=DEFAULT_PORT, default=None, type=port_number, metavar="PORT",
@@ -65,12 +66,26 @@ def free_ports(n: int, kind: int = socket.SOCK_STREAM) -> list[int]:
     return ports
 
 
-def runtime_config(out: Path, tcp: list[int], udp: list[int], policy: str) -> Path:
+def demo_policy(policy: str | None) -> str:
+    """The policy the demo runs: ``policy``, or the runtime's default."""
+    if policy is not None:
+        return policy
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    return RuntimeConfig.from_toml(shipped_config("robot")).runtime.policy
+
+
+def runtime_config(out: Path, tcp: list[int], udp: list[int], policy: str, grid_port: int | None = None) -> Path:
+    """The runtime's robot.toml for the demo: loopback ports, no run-log folder of its own; with
+    ``grid_port`` an ``[obstacles]`` UDP source (the simulated lidar)."""
     ssl, sst, sep, post = tcp
     odom, path = udp
     text = (f'[runtime]\npolicy = "{policy}"\nlog_dir = ""\nstatus_every_s = 5.0\n\n'
             f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
             f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = {post}\n')
+    if grid_port is not None:
+        text += f'\n[obstacles]\ntransport = "udp"\nport = {grid_port}\n'
     return atomic.write_text(out / "robot.toml", text)
 
 
@@ -94,8 +109,9 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     tcp = free_ports(4)
-    udp = free_ports(2, socket.SOCK_DGRAM)
-    cfg_path = runtime_config(out, tcp, udp, args.policy)
+    udp = free_ports(3, socket.SOCK_DGRAM)  # odometry, paths, lidar grids
+    grid_port = udp[2]
+    cfg_path = runtime_config(out, tcp, udp[:2], demo_policy(args.policy), grid_port)
     run_dir = fresh_run_dir(out)
     env = dict(os.environ)
     rt_log = (out / "runtime.log").open("w")
@@ -112,6 +128,7 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
                                   *(["--competing"] if args.competing else []), "--duration", str(args.duration),
                                   "--ssl-port", str(tcp[0]), "--sst-port", str(tcp[1]), "--separated-port", str(tcp[2]),
                                   "--odom-port", str(udp[0]), "--path-port", str(udp[1]), "--wait", "120",
+                                  "--obstacle-port", str(grid_port),
                                   "--truth-out", str(out / "truth.json")),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
         (out / "emulator.log").write_text(emu.stdout)

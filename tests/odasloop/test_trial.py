@@ -388,6 +388,11 @@ def test_trial_with_the_runtime_process_on_free_ports(tmp_path: Path, wav: Path)
     assert res["runtime_exit"] == 0 and res["forward_failures"] == 0
     assert res["plans"] + res["holds"] > 0
     assert res["pacing"]["pace"] == "realtime" and res["pacing"]["blocks"] == 30
+    # no --policy: the trial config leaves the runtime its default, and the record names it
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.tomlconfig import read_toml
+
+    assert "policy =" not in cfg and res["policy"] == read_toml(shipped_config("robot"))["runtime"]["policy"]
 
 
 def test_listening_ports_are_read_from_the_runtime_log() -> None:

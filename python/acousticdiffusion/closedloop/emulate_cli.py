@@ -36,6 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--competing", action="store_true", help="add a competing calm speaker")
     sim.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
     sim.add_argument("--odom-port", type=int, default=9100, help="UDP port the runtime takes odometry on (default %(default)s)")
+    sim.add_argument("--obstacle-port", type=int, default=-1,
+                     help="UDP port the runtime takes occupancy grids on ([obstacles]); the simulated 2-D lidar's grid is "
+                     "sent there every 0.1 s (default -1: no lidar)")
     sim.add_argument("--path-port", type=int, default=9101, help="UDP port the runtime publishes paths to (default %(default)s)")
     sim.add_argument("--truth-out", default=None, help="write the scene, the robot's poses and the received plans here (JSON)")
 
@@ -52,7 +55,8 @@ def _simulate(args: argparse.Namespace, settings: EmulatorSettings) -> int:
     library = get_library(cfg.library, "val")
     scene = make_scene(cfg, library, args.simulate, None if args.caller == "none" else args.caller, args.competing)
     world = ClosedLoopWorld(scene, library, cfg, with_audio=args.separated_port >= 0)
-    robot = SimulatedRobot(world, PathFollower(), (args.host, args.odom_port), (args.host, args.path_port), args.duration)
+    robot = SimulatedRobot(world, PathFollower(), (args.host, args.odom_port), (args.host, args.path_port), args.duration,
+                           grid_addr=(args.host, args.obstacle_port) if args.obstacle_port >= 0 else None)
     try:
         report = emulate(robot.hops(), settings, robot.streams)
     except ConnectionError as exc:
@@ -62,8 +66,8 @@ def _simulate(args: argparse.Namespace, settings: EmulatorSettings) -> int:
         robot.close()
         if args.truth_out:
             atomic.write_json(args.truth_out, robot.truth())
-    log.warning("simulated %.1f s (%d hops, %d plans received, %d hops blocked by obstacles) in %.2f s",
-                world.t, report.hops, len(robot.received), world.blocked_hops, report.elapsed_s)
+    log.warning("simulated %.1f s (%d hops, %d plans received, %d hops blocked by obstacles, %d lidar grids sent) in %.2f s",
+                world.t, report.hops, len(robot.received), world.blocked_hops, robot.grids_sent, report.elapsed_s)
     return 0
 
 

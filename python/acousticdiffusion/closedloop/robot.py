@@ -3,7 +3,8 @@
 ``SimulatedRobot.hops()`` is an iterable of per-hop ODAS writes for ``odas.emulate``: between chunks of
 ``chunk_hops`` hops it reads the paths the runtime published (JSON lines over UDP), hands the newest to
 the path follower, advances the world with the follower's commands, and sends the new pose as a JSON
-odometry line over UDP. ``truth()`` is what the report needs: the scene, the robot's poses and the
+odometry line over UDP; with ``grid_addr`` it also sends what the simulated 2-D lidar sees (the binary
+grid format of docs/runtime.md "Obstacles in") every ``lidar_period_s`` of simulated time. ``truth()`` is what the report needs: the scene, the robot's poses and the
 plans it received.
 """
 
@@ -18,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from acousticdiffusion.occupancy.lidar import scan_grid
+from acousticdiffusion.occupancy.wire import encode_binary
 from acousticdiffusion.odas.emulate import Hop
 from acousticdiffusion.closedloop.follower import PathFollower
 from acousticdiffusion.closedloop.world import ClosedLoopWorld
@@ -27,7 +30,8 @@ log = logging.getLogger(__name__)
 
 class SimulatedRobot:
     def __init__(self, world: ClosedLoopWorld, follower: PathFollower, odom_addr: tuple[str, int],
-                 path_addr: tuple[str, int], duration_s: float, chunk_hops: int = 5) -> None:
+                 path_addr: tuple[str, int], duration_s: float, chunk_hops: int = 5,
+                 grid_addr: tuple[str, int] | None = None, lidar_period_s: float = 0.1) -> None:
         self.world = world
         self.follower = follower
         self.odom_addr = odom_addr
@@ -41,6 +45,19 @@ class SimulatedRobot:
         self.poses: list[tuple[float, float, float, float]] = []  # (t, x, y, yaw)
         self.received: list[dict[str, Any]] = []
         self.streams = (True, True, world.with_audio)
+        self.grid_addr = grid_addr
+        self.lidar_period_s = lidar_period_s
+        self.grids_sent = 0
+        self._next_scan = 0.0
+        self._circles = np.array([(o.x, o.y, o.radius) for o in world.scene.obstacles], dtype=np.float64).reshape(-1, 3)
+
+    def _send_grid(self) -> None:
+        if self.grid_addr is None or self.world.t < self._next_scan:
+            return
+        grid = scan_grid(self.world.cfg.lidar, self.world.pose, self._circles, self.world.t)
+        self._odom.sendto(encode_binary(grid), self.grid_addr)
+        self.grids_sent += 1
+        self._next_scan = self.world.t + self.lidar_period_s
 
     def _read_paths(self) -> None:
         while True:
@@ -73,6 +90,7 @@ class SimulatedRobot:
             x, y, yaw = self.world.pose
             self.poses.append((self.world.t, x, y, yaw))
             self._odom.sendto(json.dumps({"x": x, "y": y, "yaw": yaw}).encode() + b"\n", self.odom_addr)
+            self._send_grid()
             audio = chunk.audio or [None] * len(chunk.ssl)
             yield from zip(chunk.ssl, chunk.sst, audio)
         self._read_paths()

@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="realtime: blocks when a microphone would deliver them (late hops reported); "
                              "lockstep: the next block as soon as odaslive answered the last")
     parser.add_argument("--duration", type=float, default=0.0, help="seconds (default: the scene's)")
-    parser.add_argument("--policy", default="policy", help="policy folder or shipped model name the runtime loads (default: the shipped `policy`)")
+    parser.add_argument("--policy", default=None,
+                        help="policy folder or shipped model name the runtime loads (default: the runtime's, robot.toml [runtime] policy)")
     parser.add_argument("--out", type=Path, default=Path("runs/odas-loop"))
     parser.add_argument("--table", type=Path, default=None, metavar="DIR",
                         help="only write Table VI (table6.md, table6.json) from the trial.json files under DIR")

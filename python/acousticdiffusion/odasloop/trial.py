@@ -61,7 +61,8 @@ class TrialSettings:
     seed: int = 0
     duration_s: float = 0.0
     """0: the scene's."""
-    policy: str = "policy"
+    policy: str | None = None
+    """Policy folder or shipped model the runtime loads (None: the runtime's own default)."""
     motion: ScriptedMotion = ScriptedMotion()
     kill_odas_at_s: float = 0.0
     """> 0: kill odaslive once at this loop time (shows that a crash is survived and counted)."""
@@ -84,10 +85,21 @@ class TrialSettings:
             raise ValueError("duration_s, kill_odas_at_s and max_restarts must be >= 0")
 
 
-def runtime_config_text(ssl: int, sst: int, sep: int, odom: int, path: int, policy: str, seed: int) -> str:
+def runtime_policy(policy: str | None) -> str:
+    """The policy a trial's runtime loads: ``policy``, or the shipped robot.toml's ``[runtime] policy``."""
+    if policy is not None:
+        return policy
+    from acousticdiffusion.resources import shipped_config
+    from acousticdiffusion.tomlconfig import read_toml
+
+    return str(read_toml(shipped_config("robot"))["runtime"]["policy"])
+
+
+def runtime_config_text(ssl: int, sst: int, sep: int, odom: int, path: int, policy: str | None, seed: int) -> str:
     """The trial's runtime config: the defaults (the shipped robot.toml) with this trial's ports (0: the
-    runtime picks a free one) and seed."""
-    return (f'[runtime]\npolicy = "{policy}"\nlog_dir = ""\nseed = {seed}\nstatus_every_s = 5.0\n\n'
+    runtime picks a free one), seed and policy (None: the runtime's default)."""
+    chosen = "" if policy is None else f'policy = "{policy}"\n'
+    return (f'[runtime]\n{chosen}log_dir = ""\nseed = {seed}\nstatus_every_s = 5.0\n\n'
             f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
             f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = -1\n')
 
@@ -107,7 +119,7 @@ class RuntimeProcess:
     and the ports it got are read from its ``listening:`` log line, so concurrent loops never race for
     a port. Odometry is sent to it at 50 Hz."""
 
-    def __init__(self, out: Path, policy: str, seed: int, path_port: int, pose: Any, timeout: float,
+    def __init__(self, out: Path, policy: str | None, seed: int, path_port: int, pose: Any, timeout: float,
                  extra_args: tuple[str, ...] = ()) -> None:
         cfg = atomic.write_text(out / "robot.toml", runtime_config_text(0, 0, 0, 0, path_port, policy, seed))
         self.log = out / "runtime.log"
@@ -358,7 +370,7 @@ def _result(scene: LoopScene, settings: TrialSettings, clips: list[int], poses: 
     res: dict[str, Any] = {
         "format": "acousticdiffusion-odasloop-trial/1", "scene": scene.name, "scene_file": scene.origin,
         "description": scene.description, "seed": settings.seed, "controller": settings.controller,
-        "pace": settings.pace, "duration_s": duration, "policy": settings.policy if settings.controller == "runtime" else None,
+        "pace": settings.pace, "duration_s": duration, "policy": runtime_policy(settings.policy) if settings.controller == "runtime" else None,
         "room": dataclasses.asdict(scene.room), "robot_start": list(scene.robot.start),
         "base_height_m": scene.robot.base_height_m, "array_yaw_deg": math.degrees(ext.array_yaw),
         "sources": [{**dataclasses.asdict(s), "clip": c} for s, c in zip(scene.sources, clips)],
