@@ -13,7 +13,7 @@ from acousticdiffusion.resources import ModelNotFoundError, models_dir, resolve_
 def test_shipped_models_and_configs_live_inside_the_package() -> None:
     pkg = resources.package_dir()
     assert models_dir() == pkg / "models"
-    assert shipped_models() == ["policy", "policy-eps", "recognizer/embedded", "recognizer/embedded-odas"]
+    assert shipped_models() == ["policy", "policy-eps", "policy-occ", "recognizer/embedded", "recognizer/embedded-odas"]
     assert shipped_config("robot") == pkg / "configs" / "robot.toml" == shipped_config("robot.toml")
     with pytest.raises(FileNotFoundError, match="shipped: distill, field, policy, policy-occ, robot, synth"):
         shipped_config("nope")
@@ -27,7 +27,7 @@ def test_a_model_reference_is_a_folder_or_a_shipped_name(tmp_path: Path, monkeyp
     monkeypatch.chdir(tmp_path)
     assert resolve_model("policy") == Path("policy")  # a folder that exists wins over the shipped name
     assert resolve_model(str(mine)) == mine
-    with pytest.raises(ModelNotFoundError, match=r"`\[runtime\] policy` = 'nothing-here'.*shipped: policy, policy-eps"):
+    with pytest.raises(ModelNotFoundError, match=r"`\[runtime\] policy` = 'nothing-here'.*shipped: policy, policy-eps, policy-occ"):
         resolve_model("nothing-here", "[runtime] policy")
     with pytest.raises(ModelNotFoundError, match="is empty"):
         resolve_model("", "--model")

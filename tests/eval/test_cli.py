@@ -96,21 +96,24 @@ def test_eval_quick_writes_every_table_and_plot(tmp_path: Path) -> None:
     res = json.loads((out / "results.json").read_text())
     # the default draws with the one-step student; the same planner with its DDIM-16 teacher beside it
     assert set(res["table5"]) == {"acousticdiffusion", "ad_ddim", "ad_paper", "astar", "rrtstar"}
-    assert set(res["offline"]["models"]) == {"policy [onestep]", "policy", "policy-eps"}  # (results.json sorts keys)
+    assert set(res["offline"]["models"]) == {"policy [onestep]", "policy", "policy-occ [onestep]", "policy-occ",
+                                             "policy-eps"}  # (results.json sorts keys)
     assert res["offline"]["models"]["policy [onestep]"]["sampler"] == "onestep"
     assert res["offline"]["models"]["policy"]["sampler"] == "ddim16"
+    assert res["offline"]["models"]["policy-occ"]["occupancy"] and not res["offline"]["models"]["policy"].get("occupancy")
     assert res["offline"]["table4"]["model"] == "policy [onestep]" and res["offline"]["table4"]["sampler"] == "onestep"
     assert [t["model"] for t in res["offline"]["table4_more"]] == ["policy"]  # its DDIM-16 teacher beside it
     for name, row in res["table5"].items():
         assert row["trials"] == 2 and row["plans"] > 5 and math.isfinite(row["mean_error_deg"]), name
-    assert set(res["offline"]["table4"]["rows"]) == set(ABLATIONS)
+    assert set(res["offline"]["table4"]["rows"]) == set(ABLATIONS)  # the blind default: no occupancy row
     md = (out / "results.md").read_text()
     for title in ("Table II", "Table III", "Table IV", "Table V", "Quick smoke run"):
         assert title in md
     assert "consistency" in res["figures"] and "Time pressed into obstacles" in md
+    assert "| No occupancy:" not in md  # that row is for a default that reads the grid
     assert "with the DDIM-16 teacher (ours)" in md and "One-step student against its DDIM-16 teacher" in md
     # the runtime's default first in Table III, whatever the JSON's key order
-    assert md.index("| policy [onestep] (sample, onestep) |") < md.index("| policy (sample, ddim16) |")
+    assert md.index("| policy [onestep] (sample, onestep) |") < md.index("| policy-occ [onestep] (sample, onestep) |")
     for png in res["figures"].values():
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 

@@ -69,9 +69,10 @@ class LoopConfig:
 
     policy: str = "policy"
     """Exported policy folder (``acousticdiffusion export``), relative to the current directory, or the
-    name of a shipped model (``policy``, ``policy-eps``; see ``acousticdiffusion.resources``). The
-    default ``sampler`` needs a one-step student attached to it (``policy`` has one; ``policy-eps`` only
-    runs ``ddimN``)."""
+    name of a shipped model (``policy``: the blind x0 model, the default; ``policy-occ``: the same recipe
+    reading the ``[obstacles]`` grid, opt-in, docs/policy.md; ``policy-eps``; see
+    ``acousticdiffusion.resources``). The default ``sampler`` needs a one-step student attached to it
+    (``policy`` and ``policy-occ`` have one; ``policy-eps`` only runs ``ddimN``)."""
     sampler: str = "onestep"
     """How the policy draws its paths: ``onestep`` (the distilled one-step student attached to the policy,
     the default) or ``ddimN`` (N DDIM steps of the diffusion teacher; ``ddim16`` is the paper's sampler).
