@@ -38,3 +38,13 @@ def test_bench_policy_names_a_missing_model(tmp_path) -> None:
         capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 2 and "`--model`" in proc.stderr and "none" in proc.stderr, proc.stderr[-2000:]
+
+
+def test_bench_policy_says_which_models_carry_torch_weights() -> None:
+    """policy-occ ships its graphs only (the wheel's size bar): the benchmark names what it needs."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "acousticdiffusion.cli", "bench", "policy", "--json", "--model", "policy-occ"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "'policy-occ'" in proc.stderr and "no torch weights (weights.safetensors" in proc.stderr, proc.stderr[-2000:]

@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         from safetensors.torch import load_file
 
         folder, weights = resolve_model(args.model, "--model"), "shipped"
+        if not (folder / WEIGHTS_FILE).exists():
+            raise FileNotFoundError(f"`--model` = {args.model!r}: {folder} has no torch weights ({WEIGHTS_FILE}; only the "
+                                    f"shipped `policy` carries them), and this benchmark times torch beside onnxruntime: "
+                                    f"give `policy` or a run's export folder (acousticdiffusion export)")
         teacher = OnnxPolicy(folder, threads=threads)
         cfg, stats = teacher.cfg, teacher.stats
         net = PolicyNet(cfg).eval()
