@@ -4,8 +4,8 @@
 ``chunk_hops`` hops it reads the paths the runtime published (JSON lines over UDP), hands the newest to
 the path follower, advances the world with the follower's commands, and sends the new pose as a JSON
 odometry line over UDP; with ``grid_addr`` it also sends what the simulated 2-D lidar sees (the binary
-grid format of docs/runtime.md "Obstacles in") every ``lidar_period_s`` of simulated time. ``truth()`` is what the report needs: the scene, the robot's poses and the
-plans it received.
+grid format of docs/runtime.md "Obstacles in") every ``lidar_period_s`` of simulated time.
+``truth()`` is what the report needs: the scene, the robot's poses and the plans it received.
 """
 
 from __future__ import annotations
