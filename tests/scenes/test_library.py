@@ -75,3 +75,28 @@ def test_cached_library_is_complete_and_roles_are_as_designed(tmp_path_factory: 
     calm = max(r.distress_prob for c in ("speech_female", "speech_male") for r in lib.recognition[c])
     callers = min(r.distress_prob for c in ("caller_female", "caller_male") for r in lib.recognition[c])
     assert callers > calm  # the caller is preferred over a calm speaker
+
+
+def test_the_cache_folder_is_keyed_by_the_recognizer_checkpoint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A library stores recognitions: another recognizer checkpoint must not reuse it; a byte-identical
+    copy of the same checkpoint may."""
+    import shutil
+
+    from acousticdiffusion.recognizer.interface import CHECKPOINT_ENV, default_checkpoint_dir
+
+    cfg = LibraryConfig(cache_dir=str(tmp_path / "cache"))
+    monkeypatch.delenv(CHECKPOINT_ENV, raising=False)
+    shipped = lib_mod.cache_folder(cfg, "val")
+    assert shipped.parent == tmp_path / "cache" and shipped.name.startswith("val-")
+    assert lib_mod.cache_folder(cfg, "train") != shipped
+    same = tmp_path / "same"
+    shutil.copytree(default_checkpoint_dir(), same)
+    monkeypatch.setenv(CHECKPOINT_ENV, str(same))
+    assert lib_mod.cache_folder(cfg, "val") == shipped
+    meta = same / "meta.json"
+    meta.write_text(meta.read_text() + "\n")
+    assert lib_mod.cache_folder(cfg, "val") != shipped  # one byte differs: another library
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(FileNotFoundError, match="no files to fingerprint"):
+        lib_mod.recognizer_fingerprint(empty)

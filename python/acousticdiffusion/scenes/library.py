@@ -79,11 +79,14 @@ class LibraryConfig:
         if self.clips_per_class < 1:
             raise ValueError(f"LibraryConfig.clips_per_class = {self.clips_per_class}: must be >= 1")
 
-    def key(self, split: str) -> str:
+    def key(self, split: str, recognizer: str = "") -> str:
+        """The cache key of this library: its config, split, format and ``recognizer`` (the fingerprint
+        of the checkpoint whose recognitions it stores, ``recognizer_fingerprint``)."""
         d = dataclasses.asdict(self)
         d.pop("cache_dir")
         d["split"] = split
         d["format"] = LIBRARY_FORMAT
+        d["recognizer"] = recognizer
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
     def cache_root(self) -> Path:
@@ -232,8 +235,29 @@ def _assemble(pieces: list[np.ndarray], n: int, rng: np.random.Generator) -> np.
     return _fit_length(np.concatenate(out), n)
 
 
-def build_library(cfg: LibraryConfig, split: str, recognizer: Any | None = None) -> Library:
-    """Synthesize (or load from local corpora) and recognize every clip; no caching here."""
+def recognizer_fingerprint(checkpoint_dir: Path) -> str:
+    """SHA-256 (16 hex digits) over a recognizer checkpoint folder's files, names and bytes: a library
+    built with other recognizer weights must not be mistaken for this one's."""
+    h = hashlib.sha256()
+    files = sorted(p for p in Path(checkpoint_dir).iterdir() if p.is_file())
+    if not files:
+        raise FileNotFoundError(f"recognizer checkpoint {checkpoint_dir}: no files to fingerprint")
+    for p in files:
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_folder(cfg: LibraryConfig, split: str) -> Path:
+    """Where ``get_library`` keeps the ``split`` library of ``cfg`` built with the default recognizer
+    (``$AD_RECOGNIZER_CHECKPOINT`` or the shipped embedded one)."""
+    from acousticdiffusion.recognizer.interface import default_checkpoint_dir
+
+    return cfg.cache_root() / f"{split}-{cfg.key(split, recognizer_fingerprint(default_checkpoint_dir()))}"
+
+
+def build_library(cfg: LibraryConfig, split: str, recognizer: Any | None = None, key: str | None = None) -> Library:
+    """Synthesize (or load from local corpora) and recognize every clip; no caching here. ``key``: the
+    cache key it is stored under (default: the config's with no recognizer fingerprint)."""
     from acousticdiffusion.recognizer import load_recognizer
 
     if split not in ("train", "val"):
@@ -262,7 +286,8 @@ def build_library(cfg: LibraryConfig, split: str, recognizer: Any | None = None)
                                             np.asarray(r.latent, dtype=np.float32)) for r in recs]
         log.info("library %s: %d %s clips (%s)", split, len(clips), cls, "corpus" if corpus.get(cls) else "synth")
     ck = rec.checkpoint
-    return Library(split, audio, activity, recognition, float(ck.thresholds.speech), float(ck.beta), ck.backend, cfg.key(split))
+    return Library(split, audio, activity, recognition, float(ck.thresholds.speech), float(ck.beta), ck.backend,
+                   cfg.key(split) if key is None else key)
 
 
 def _save(lib: Library, folder: Path) -> None:
@@ -299,14 +324,15 @@ def _load(folder: Path) -> Library:
 
 
 def get_library(cfg: LibraryConfig, split: str) -> Library:
-    """The cached library for ``(cfg, split)``, built once (atomic files, safe to race)."""
-    folder = cfg.cache_root() / f"{split}-{cfg.key(split)}"
+    """The cached library for ``(cfg, split)`` and the default recognizer, built once (atomic files,
+    safe to race); another recognizer checkpoint gets its own cache folder (``cache_folder``)."""
+    folder = cache_folder(cfg, split)
     if (folder / "library.json").is_file() and (folder / "library.safetensors").is_file():
         try:
             return _load(folder)
         except Exception as exc:  # a corrupt cache is rebuilt, never trusted
             log.warning("library cache %s unreadable (%s); rebuilding", folder, exc)
     log.info("building the %s source-audio library in %s", split, folder)
-    lib = build_library(cfg, split)
+    lib = build_library(cfg, split, key=folder.name.split("-", 1)[1])
     _save(lib, folder)
     return _load(folder)  # the same quantized audio whether built now or loaded later
