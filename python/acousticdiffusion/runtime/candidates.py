@@ -139,7 +139,7 @@ class _Previous:
     t: float
     path_odom: F64  # (horizon, 2) the chosen path, odom frame
     target: int | None  # the preferred track it was planned for
-    noise: F32 | None = None  # (horizon, 2) the starting noise of the chosen candidate
+    noise: F32  # (horizon, 2) the starting noise of the chosen candidate
 
 
 class CandidatePlanner:
@@ -180,7 +180,7 @@ class CandidatePlanner:
         prefix = prev[:cfg.inpaint_prefix] if (cfg.inpaint_prefix and prev is not None) else None
         pcfg = self.policy.cfg
         noise = rng.standard_normal((cfg.k, pcfg.horizon, pcfg.action_dim)).astype(np.float32)
-        if cfg.carry_noise and prev is not None and self._prev is not None and self._prev.noise is not None:
+        if cfg.carry_noise and prev is not None and self._prev is not None:  # prev: self._prev still applies
             noise[0] = self._prev.noise
         paths, source = sample_candidates(timed, pcfg, self.policy.stats, ins["bev"], ins["doa"], ins["ego"],
                                           ins["latent"], cfg.k, rng, warm=warm, warm_t=cfg.warm_t, prefix=prefix,
