@@ -15,18 +15,17 @@ import json
 import logging
 from pathlib import Path
 
+from acousticdiffusion.pipeline.run_args import add_run_arguments
+
 log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--teacher", default="policy", help="exported policy folder or shipped model name (default: policy)")
-    parser.add_argument("--data", type=Path, required=True, help="training split folder (acousticdiffusion synth)")
-    parser.add_argument("--val", type=Path, help="validation split folder (student-vs-teacher metrics)")
-    parser.add_argument("--out", type=Path, required=True, help="run folder: teacher draws, checkpoints")
-    parser.add_argument("--config", type=Path, help="TOML with a [distill] table (acousticdiffusion config distill)")
-    parser.add_argument("--steps", type=int, help="override distill.steps")
+    add_run_arguments(parser, config_help="TOML with a [distill] table (acousticdiffusion config distill)",
+                      table="distill", val_help="validation split folder (student-vs-teacher metrics)",
+                      out_help="run folder: teacher draws, checkpoints")
     parser.add_argument("--into", type=Path, help="attach the finished student to this teacher folder")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,22 +9,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
-from pathlib import Path
+
+from acousticdiffusion.pipeline.run_args import add_run_arguments
 
 log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--data", type=Path, required=True, help="training split folder (acousticdiffusion synth)")
-    parser.add_argument("--val", type=Path, help="validation split folder (periodic metrics)")
-    parser.add_argument("--out", type=Path, required=True, help="run folder: checkpoints/, exported model")
-    parser.add_argument("--config", type=Path, help="TOML with [policy] and [train] tables")
-    parser.add_argument("--steps", type=int, help="override train.steps")
+    add_run_arguments(parser, config_help="TOML with [policy] and [train] tables",
+                      table="train", val_help="validation split folder (periodic metrics)",
+                      out_help="run folder: checkpoints/, exported model")
     parser.add_argument("--batch-size", type=int, help="override train.batch_size")
     parser.add_argument("--prediction", choices=("epsilon", "sample"), help="override policy.prediction")
     parser.add_argument("--seed", type=int, help="override train.seed")
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:

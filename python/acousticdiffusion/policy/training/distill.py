@@ -24,7 +24,7 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -37,10 +37,11 @@ from acousticdiffusion.policy.data import Stats
 from acousticdiffusion.policy.onnx_runtime import DENOISER_FILE, ENCODER_FILE, META_FILE, WEIGHTS_FILE
 from acousticdiffusion.policy.schedule import ddim_sample
 from acousticdiffusion.policy.training.ema import Ema
+from acousticdiffusion.policy.training.optim_config import OptimConfig
 from acousticdiffusion.policy.training.network import PolicyNet
 from acousticdiffusion.policy.training.student import OneStepStudent
 from acousticdiffusion.policy.training.train import latest_checkpoint, lr_factor, read_state, write_checkpoint
-from acousticdiffusion.tomlconfig import ConfigError, check_int, check_numbers, load
+from acousticdiffusion.tomlconfig import ConfigError, check_int
 
 log = logging.getLogger(__name__)
 
@@ -49,8 +50,11 @@ TARGETS_FORMAT = "acousticdiffusion-teacher-draws/1"
 
 
 @dataclasses.dataclass(frozen=True)
-class DistillConfig:
-    """TOML ``[distill]`` (python/acousticdiffusion/configs/distill.toml)."""
+class DistillConfig(OptimConfig):
+    """TOML ``[distill]`` (python/acousticdiffusion/configs/distill.toml); the optimizer, schedule and
+    checkpoint fields are :class:`OptimConfig`'s, with the student's own defaults below."""
+
+    SECTION: ClassVar[str] = "distill"
 
     hidden: tuple[int, ...] = (512, 512, 512)
     """Widths of the student MLP's hidden layers."""
@@ -68,42 +72,16 @@ class DistillConfig:
     steps: int = 8000
     batch_size: int = 256
     lr: float = 1e-3
-    weight_decay: float = 1e-6
-    warmup_steps: int = 200
-    ema_power: float = 0.75
-    seed: int = 0
     ckpt_every: int = 500
     val_every: int = 1000
-    keep_checkpoints: int = 2
-    threads: int = 2
-    device: str = "cpu"
-    """'cpu' or a torch device such as 'cuda' (the teacher's draws and the student's training run there)."""
 
     def __post_init__(self) -> None:
-        if not (self.device == "cpu" or self.device.startswith("cuda")):
-            raise ConfigError(f"[distill] `device` = {self.device!r}: must be 'cpu' or 'cuda[:N]'")
-        for name in ("draws", "teacher_steps", "chunk_windows", "steps", "batch_size", "ckpt_every", "val_every",
-                     "keep_checkpoints", "threads"):
+        super().__post_init__()
+        for name in ("draws", "teacher_steps", "chunk_windows"):
             check_int("distill", self, name, 1)
         check_int("distill", self, "basis", 1, 80, "the horizon")
         if not self.hidden or any(isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.hidden):
             raise ConfigError(f"[distill] `hidden` = {list(self.hidden)!r}: give one or more positive integer widths")
-        check_numbers("distill", self, "lr")
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> DistillConfig:
-        return load(cls, path, "distill")
-
-    def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        d["hidden"] = list(self.hidden)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict) -> DistillConfig:
-        from acousticdiffusion.tomlconfig import from_mapping
-
-        return from_mapping(cls, d, "[distill]")
 
 
 # ---------------------------------------------------------------- the teacher

@@ -15,7 +15,7 @@ import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -26,7 +26,8 @@ from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats, check_split
 from acousticdiffusion.policy.training.ema import Ema
 from acousticdiffusion.policy.training.network import SOURCE_SCALE_M, PolicyNet
-from acousticdiffusion.tomlconfig import ConfigError, load
+from acousticdiffusion.policy.training.optim_config import OptimConfig
+from acousticdiffusion.tomlconfig import check_int
 
 log = logging.getLogger(__name__)
 
@@ -34,34 +35,17 @@ CHECKPOINT_FORMAT = "acousticdiffusion-policy-checkpoint/1"
 
 
 @dataclasses.dataclass(frozen=True)
-class TrainConfig:
-    steps: int = 3000
-    batch_size: int = 64
-    lr: float = 3e-4
-    weight_decay: float = 1e-6
-    warmup_steps: int = 200
-    seed: int = 0
-    ema_power: float = 0.75
-    ckpt_every: int = 250
-    val_every: int = 500
+class TrainConfig(OptimConfig):
+    """TOML ``[train]`` (python/acousticdiffusion/configs/policy.toml); the shared fields in ``optim_config.py``."""
+
+    SECTION: ClassVar[str] = "train"
+
     val_windows: int = 128
-    keep_checkpoints: int = 2
-    threads: int = 2
-    device: str = "cpu"
-    """'cpu' or a torch device such as 'cuda' or 'cuda:1'."""
+    """Val windows scored at each validation (the first ones of the split)."""
 
     def __post_init__(self) -> None:
-        for name in ("steps", "batch_size", "ckpt_every", "val_every", "val_windows", "keep_checkpoints", "threads"):
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"train config: `{name}` = {getattr(self, name)} must be > 0")
-        if not self.lr > 0:
-            raise ConfigError(f"train config: `lr` = {self.lr} must be > 0")
-        if not (self.device == "cpu" or self.device.startswith("cuda")):
-            raise ConfigError(f"train config: `device` = {self.device!r} must be 'cpu' or 'cuda[:N]'")
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> TrainConfig:
-        return load(cls, path, "train")
+        super().__post_init__()
+        check_int("train", self, "val_windows", 1)
 
 
 def noise_scheduler(cfg: PolicyConfig):  # type: ignore[no-untyped-def]
@@ -162,7 +146,7 @@ def save_checkpoint(out: Path, step: int, net: PolicyNet, ema: Ema, opt: torch.o
                     cfg: PolicyConfig, tcfg: TrainConfig, stats: Stats, history: list[dict], keep: int,
                     extra_meta: dict | None = None) -> Path:
     """A training checkpoint: model and EMA weights, optimizer, configs, statistics and history."""
-    state = {"policy": cfg.to_dict(), "train": dataclasses.asdict(tcfg), "stats": stats.to_dict(), "history": history,
+    state = {"policy": cfg.to_dict(), "train": tcfg.to_dict(), "stats": stats.to_dict(), "history": history,
              **(extra_meta or {})}
     return write_checkpoint(out, step, {"model": net.state_dict(), "ema": ema.model.state_dict()},
                             {"optimizer": opt.state_dict(), "ema": ema.state_dict(), "step": step}, state, keep)
