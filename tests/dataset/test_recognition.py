@@ -137,3 +137,59 @@ def test_a_class_without_tracks_uses_the_pooled_row() -> None:
     with pytest.raises(ValueError, match="no class"):
         st.row("music")
     assert st.report["tracks"] == 1
+
+
+# ---------------------------------------------------------------- distress as real tracks read it
+
+
+def test_distress_fit_recovers_what_it_samples() -> None:
+    from acousticdiffusion.dataset.recognition import DistressStats
+    from acousticdiffusion.dataset.recognition_fit import fit_distress
+
+    truth = DistressStats((-0.5, 0.0, 0.5, 1.0, 1.5), (1.0, 0.8, 0.6, 0.5, 0.4), 0.8)
+    rng = np.random.default_rng(3)
+    tracks = [truth.sample(int(rng.integers(2, 30)), rng) for _ in range(3000)]
+    got = fit_distress(tracks)
+    assert got is not None
+    assert np.allclose(got.mean, truth.mean, atol=0.05) and np.allclose(got.std, truth.std, atol=0.05)
+    assert got.rho == pytest.approx(0.8, abs=0.03)
+    # independent decisions fit rho near 0; too few decisions fit nothing
+    flat = fit_distress([DistressStats(truth.mean, truth.std, 0.0).sample(20, rng) for _ in range(500)])
+    assert flat is not None and flat.rho < 0.05
+    assert fit_distress([np.array([0.5]), np.array([0.6])]) is None
+
+
+def test_a_distress_fit_replaces_the_cached_distress_and_is_read_back() -> None:
+    from acousticdiffusion.dataset.recognition import DistressStats
+
+    calm = DistressStats((-3.0,) * 5, (0.0,) * 5, 0.0)  # every decision reads sigmoid(-3)
+    st = _stats(caller_male=ClassStats(1.0, 0.0, 0.0, (3.0, 1.0), (0.5, 0.5), calm),
+                speech=ClassStats(1.0, 0.0, 0.0, (3.0, 1.0), (0.5, 0.5), DistressStats((2.0,) * 5, (0.0,) * 5, 0.0)),
+                noise=ClassStats(1.0, 0.0, 0.0, (3.0, 1.0), (0.5, 0.5)))
+    rng = np.random.default_rng(0)
+    recs = track_recognitions(st, "caller_male", True, BASE, 0.0, 3.0, 0.0, rng)
+    assert recs and all(r.distress_prob == pytest.approx(1 / (1 + np.exp(3.0))) for r in recs)
+    pooled = track_recognitions(st, "caller_female", True, BASE, 0.0, 2.0, 0.0, rng)  # no row: the pooled speech fit
+    assert all(r.distress_prob == pytest.approx(1 / (1 + np.exp(-2.0))) for r in pooled)
+    kept = track_recognitions(st, "noise", False, BASE, 0.0, 2.0, 0.0, rng)  # no fit anywhere: the clip's
+    assert all(r.distress_prob == 0.7 for r in kept)
+    back = RecognitionStats.from_json(json.loads(json.dumps(st.to_json())))
+    assert back.classes == st.classes
+
+
+def test_bad_distress_stats_name_the_field() -> None:
+    from acousticdiffusion.dataset.recognition import DistressStats
+
+    with pytest.raises(ValueError, match="rho"):
+        DistressStats((0.0,) * 5, (1.0,) * 5, 1.0)
+    with pytest.raises(ValueError, match="expected 5"):
+        DistressStats((0.0,) * 3, (1.0,) * 3, 0.5)
+    with pytest.raises(ValueError, match="std"):
+        DistressStats((0.0,) * 5, (1.0, 1.0, -1.0, 1.0, 1.0), 0.5)
+
+
+def test_the_shipped_stats_sample_distress_for_every_speech_class() -> None:
+    st = load_stats(RecognitionConfig(model="odas"))
+    for c in ("caller_female", "caller_male", "speech_female", "speech_male"):
+        fit = st.row(c).distress
+        assert fit is not None and all(s > 0 for s in fit.std), c

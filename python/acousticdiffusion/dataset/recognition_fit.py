@@ -3,8 +3,9 @@
 The shipped recognizer is replayed on every labelled track of the chosen split as the runtime runs
 it (``recognizer.fit.corpus_eval.replay_decisions``); per class (and ``phantom``) the fit counts
 whether the first decision is correct, how often a correct decision is followed by a wrong one and
-a wrong one by a correct one (Laplace-smoothed), and the mean and spread of the speech margin of
-correct and of wrong decisions. The report adds what the model does not sample but a reader needs:
+a wrong one by a correct one (Laplace-smoothed), the mean and spread of the speech margin of
+correct and of wrong decisions, and the distress the recognizer reports (its logit's mean and spread
+per decision-index bin, and the lag-1 correlation of its standardized residual within a track). The report adds what the model does not sample but a reader needs:
 latency from birth to the first correct decision, error rates per competing source, how phantom and
 duplicate tracks read, and re-birth (a source followed by more than one track in turn).
 """
@@ -18,7 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from acousticdiffusion.dataset.recognition import POOLED, ClassStats, RecognitionStats
+from acousticdiffusion.dataset.recognition import (
+    DISTRESS_BINS,
+    POOLED,
+    ClassStats,
+    DistressStats,
+    RecognitionStats,
+    distress_bin,
+)
 from acousticdiffusion.recognizer.fit.corpus_eval import TrackDecisions
 
 
@@ -28,11 +36,48 @@ def _mag(v: list[float], fallback: tuple[float, float]) -> tuple[float, float]:
     return float(np.mean(v)), float(np.std(v))
 
 
+def _logit(p: np.ndarray) -> np.ndarray:
+    q = np.clip(np.asarray(p, dtype=float), 1e-6, 1.0 - 1e-6)
+    return np.log(q / (1.0 - q))
+
+
+def fit_distress(tracks: Sequence[np.ndarray], min_per_bin: int = 3) -> DistressStats | None:
+    """The distress fit of one class from each track's per-decision distress probabilities; None with
+    fewer than ``min_per_bin`` decisions in the first bin. A later bin with fewer takes the previous
+    bin's numbers."""
+    logits = [_logit(t) for t in tracks if len(t)]
+    by_bin: list[list[float]] = [[] for _ in range(DISTRESS_BINS)]
+    for lg in logits:
+        for k, v in enumerate(lg):
+            by_bin[distress_bin(k)].append(float(v))
+    if len(by_bin[0]) < min_per_bin:
+        return None
+    mean: list[float] = []
+    std: list[float] = []
+    for b, v in enumerate(by_bin):
+        if len(v) >= min_per_bin or b == 0:
+            mean.append(float(np.mean(v)))
+            std.append(float(np.std(v)))
+        else:
+            mean.append(mean[-1])
+            std.append(std[-1])
+    num = den = 0.0
+    for lg in logits:
+        b = np.minimum(np.arange(lg.size), DISTRESS_BINS - 1)
+        s = np.asarray(std)[b]
+        z = np.where(s > 0, (lg - np.asarray(mean)[b]) / np.where(s > 0, s, 1.0), 0.0)
+        num += float(np.sum(z[1:] * z[:-1]))
+        den += float(np.sum(z[:-1] ** 2))
+    rho = min(max(num / den, 0.0), 0.99) if den > 0 else 0.0
+    return DistressStats(tuple(mean), tuple(std), rho)
+
+
 def fit_stats(decisions: Sequence[TrackDecisions], hop_s: float = 0.5) -> RecognitionStats:
     first: dict[str, list[bool]] = defaultdict(list)
     brk: dict[str, list[int]] = defaultdict(lambda: [0, 0])
     mend: dict[str, list[int]] = defaultdict(lambda: [0, 0])
     mags: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
+    distress: dict[str, list[np.ndarray]] = defaultdict(list)
     lat: dict[str, list[float]] = defaultdict(list)
     delay: list[float] = []
     by_other: dict[str, list[bool]] = defaultdict(list)
@@ -55,6 +100,8 @@ def fit_stats(decisions: Sequence[TrackDecisions], hop_s: float = 0.5) -> Recogn
                 row[1] += 1
             for o, m in zip(ok, d.margin):
                 mags[key][0 if o else 1].append(abs(float(m)))
+            if d.distress is not None:
+                distress[key].append(np.asarray(d.distress, dtype=float))
         hit = np.flatnonzero(ok)
         for key in (c, POOLED[tr.speech]):
             lat[key].append(float(d.t[hit[0]] - tr.birth_t) if hit.size else float("inf"))
@@ -75,7 +122,8 @@ def fit_stats(decisions: Sequence[TrackDecisions], hop_s: float = 0.5) -> Recogn
             p_break=(brk[c][0] + 1) / (brk[c][1] + 2),
             p_mend=(mend[c][0] + 1) / (mend[c][1] + 2),
             mag_mean=(m_ok[0], _mag(mags[c][1], m_ok)[0]),
-            mag_std=(m_ok[1], _mag(mags[c][1], m_ok)[1]))
+            mag_std=(m_ok[1], _mag(mags[c][1], m_ok)[1]),
+            distress=fit_distress(distress[c]))
 
     def q(v: list[float], p: float) -> float:
         return float(np.percentile(v, p, method="higher")) if v else float("nan")
