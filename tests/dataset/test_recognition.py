@@ -193,3 +193,17 @@ def test_the_shipped_stats_sample_distress_for_every_speech_class() -> None:
     for c in ("caller_female", "caller_male", "speech_female", "speech_male"):
         fit = st.row(c).distress
         assert fit is not None and all(s > 0 for s in fit.std), c
+
+
+def test_refitted_statistics_change_the_dataset_hash(tmp_path: Path) -> None:
+    st = _stats(noise=ClassStats(0.9, 0.1, 0.5, (3.0, 1.0), (0.5, 0.5)))
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(st.to_json()))
+    cfg = dataclasses.replace(SynthConfig(), recognition=RecognitionConfig(model="odas", stats=str(p)))
+    before = cfg.content_hash()
+    assert cfg.content_hash() == before  # stable for the same bytes
+    p.write_text(json.dumps(_stats(noise=ClassStats(0.8, 0.1, 0.5, (3.0, 1.0), (0.5, 0.5))).to_json()))
+    assert cfg.content_hash() != before
+    p.unlink()
+    with pytest.raises(FileNotFoundError, match="fit-recognition-model"):
+        cfg.content_hash()

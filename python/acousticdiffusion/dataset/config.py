@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from acousticdiffusion.dataset.recognition import RecognitionConfig
+from acousticdiffusion.dataset.recognition import RecognitionConfig, stats_fingerprint
 from acousticdiffusion.expert.potential import ExpertConfig
 from acousticdiffusion.occupancy.lidar import LidarConfig
 from acousticdiffusion.odas.link_config import OdasConfig
@@ -61,6 +61,8 @@ class SynthConfig:
         d["library"].pop("cache_dir", None)
         if d["recognition"]["model"] == "oracle":  # today's recognitions: the hash of existing datasets stays
             d.pop("recognition")
+        else:  # the fitted statistics are part of the recipe: refitting them makes another dataset
+            d["recognition"]["stats_sha256"] = stats_fingerprint(self.recognition)
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

@@ -20,6 +20,7 @@ clip's cached distress. The latent stays the clip's. Phantom tracks use the ``ph
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -161,10 +162,22 @@ def _distress_from_json(d: dict[str, Any] | None) -> DistressStats | None:
     return DistressStats(tuple(float(v) for v in d["mean"]), tuple(float(v) for v in d["std"]), float(d["rho"]))
 
 
-def load_stats(cfg: RecognitionConfig) -> RecognitionStats:
+def stats_path(cfg: RecognitionConfig) -> Path:
+    """The statistics file ``cfg`` names (``stats``, else the shipped one); FileNotFoundError if absent."""
     path = Path(cfg.stats) if cfg.stats else models_dir() / STATS_FILE
     if not path.is_file():
         raise FileNotFoundError(f"[recognition] stats {path}: no such file (acousticdiffusion fit-recognition-model)")
+    return path
+
+
+def stats_fingerprint(cfg: RecognitionConfig) -> str:
+    """SHA-256 of the statistics file's bytes: part of a dataset's content hash, so that refitted
+    statistics make a new dataset instead of resuming one made with the old ones."""
+    return hashlib.sha256(stats_path(cfg).read_bytes()).hexdigest()
+
+
+def load_stats(cfg: RecognitionConfig) -> RecognitionStats:
+    path = stats_path(cfg)
     return RecognitionStats.from_json(json.loads(path.read_text()), str(path))
 
 
