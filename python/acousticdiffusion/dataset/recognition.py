@@ -13,8 +13,8 @@ speech logit's magnitude is drawn from a normal fitted per class and correctness
 has a ``distress`` fit, drawn as the runtime's recognizer reports it on real tracks (its leaky mean,
 from under a second of audio at first): a normal logit per decision-index bin whose standardized
 residual is AR(1) over the track's decisions (:class:`DistressStats`); without one it stays the
-clip's cached distress. The latent stays the clip's. Phantom tracks use the ``phantom`` row. The fitted numbers live in
-``models/recognizer/odas_recognition.json`` (docs/simulator.md, section Recognition).
+clip's cached distress. The latent stays the clip's. Phantom tracks use the ``phantom`` row. The
+fitted numbers live in ``models/recognizer/odas_recognition.json`` (docs/simulator.md, section Recognition).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from acousticdiffusion.logodds import sigmoid
 from acousticdiffusion.resources import models_dir
 from acousticdiffusion.tomlconfig import ConfigError
 from acousticdiffusion.windows.observations import RecognitionObs
@@ -90,7 +91,7 @@ class DistressStats:
             z[k] = noise[k] if k == 0 else self.rho * z[k - 1] + c * noise[k]
         b = np.minimum(np.arange(n), DISTRESS_BINS - 1)
         logit = np.asarray(self.mean)[b] + np.asarray(self.std)[b] * z
-        return 1.0 / (1.0 + np.exp(-logit))
+        return sigmoid(logit)
 
 
 @dataclasses.dataclass(frozen=True)

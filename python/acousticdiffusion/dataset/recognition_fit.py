@@ -5,7 +5,8 @@ it (``recognizer.fit.corpus_eval.replay_decisions``); per class (and ``phantom``
 whether the first decision is correct, how often a correct decision is followed by a wrong one and
 a wrong one by a correct one (Laplace-smoothed), the mean and spread of the speech margin of
 correct and of wrong decisions, and the distress the recognizer reports (its logit's mean and spread
-per decision-index bin, and the lag-1 correlation of its standardized residual within a track). The report adds what the model does not sample but a reader needs:
+per decision-index bin, and the lag-1 correlation of its standardized residual within a track). The
+report adds what the model does not sample but a reader needs:
 latency from birth to the first correct decision, error rates per competing source, how phantom and
 duplicate tracks read, and re-birth (a source followed by more than one track in turn).
 """
@@ -27,6 +28,7 @@ from acousticdiffusion.dataset.recognition import (
     RecognitionStats,
     distress_bin,
 )
+from acousticdiffusion.logodds import logit
 from acousticdiffusion.recognizer.fit.corpus_eval import TrackDecisions
 
 
@@ -36,16 +38,11 @@ def _mag(v: list[float], fallback: tuple[float, float]) -> tuple[float, float]:
     return float(np.mean(v)), float(np.std(v))
 
 
-def _logit(p: np.ndarray) -> np.ndarray:
-    q = np.clip(np.asarray(p, dtype=float), 1e-6, 1.0 - 1e-6)
-    return np.log(q / (1.0 - q))
-
-
 def fit_distress(tracks: Sequence[np.ndarray], min_per_bin: int = 3) -> DistressStats | None:
     """The distress fit of one class from each track's per-decision distress probabilities; None with
     fewer than ``min_per_bin`` decisions in the first bin. A later bin with fewer takes the previous
     bin's numbers."""
-    logits = [_logit(t) for t in tracks if len(t)]
+    logits = [logit(t) for t in tracks if len(t)]
     by_bin: list[list[float]] = [[] for _ in range(DISTRESS_BINS)]
     for lg in logits:
         for k, v in enumerate(lg):

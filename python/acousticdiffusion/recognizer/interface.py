@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acousticdiffusion.logodds import sigmoid
 from acousticdiffusion.recognizer.backends.base import Backend
 from acousticdiffusion.resources import models_dir
 from acousticdiffusion.recognizer.canonicalize import CanonicalWindow, WindowSpec, canonicalize, to_float_audio
@@ -29,10 +30,6 @@ def default_checkpoint_dir() -> Path:
     if env:
         return Path(env)
     return models_dir() / "recognizer" / "embedded"
-
-
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, dtype=np.float64)))
 
 
 @dataclass(frozen=True)
@@ -124,8 +121,8 @@ class Recognizer:
                       latent: np.ndarray) -> list[WindowRecognition]:
         thr = self.checkpoint.thresholds
         thr_logit = self.threshold_logit
-        sp, dp = _sigmoid(speech_logit), _sigmoid(distress_logit)
-        conf = _sigmoid(np.asarray(speech_logit, dtype=np.float64) - thr_logit)
+        sp, dp = sigmoid(speech_logit), sigmoid(distress_logit)
+        conf = sigmoid(np.asarray(speech_logit, dtype=np.float64) - thr_logit)
         return [
             WindowRecognition(
                 speech_prob=float(sp[i]),

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from acousticdiffusion.audiosynth.labelled import Clip
+from acousticdiffusion.logodds import sigmoid
 from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedFeaturizer
 from acousticdiffusion.recognizer.backends.embedded.features import LATENT_DIM
 from acousticdiffusion.recognizer.canonicalize import WindowSpec, canonicalize
@@ -66,14 +67,10 @@ class CorpusFitConfig:
             raise ConfigError(f"[fit] `leak` = {self.leak!r}: must be in [0, 1) (1 never forgets)")
 
 
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, dtype=np.float64)))
-
-
 def _calibrated(model: LogisticModel, x: np.ndarray, y: np.ndarray) -> tuple[LogisticModel, float, float]:
     """Shift the bias so that the balanced threshold becomes ``SPEECH_THRESHOLD``; return the shifted
     model, the threshold before the shift and the accuracy at it."""
-    p = _sigmoid(model.logits(x))
+    p = sigmoid(model.logits(x))
     thr = balanced_threshold(p, y)
     shift = float(np.log(thr / (1 - thr)) - np.log(SPEECH_THRESHOLD / (1 - SPEECH_THRESHOLD)))
     shifted = LogisticModel(model.weights, model.bias - shift)
@@ -142,7 +139,7 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec 
         zd = np.concatenate([zd, (c_lat[c_y.astype(bool)] - mean) / std])
         yd = np.concatenate([yd, c_dis[c_y.astype(bool)]])
     distress = fit_logistic(zd, yd, l2=cfg.distress_l2)
-    p_d = _sigmoid(distress.logits(zd))
+    p_d = sigmoid(distress.logits(zd))
     thr_d = balanced_threshold(p_d, yd)
 
     report = {
