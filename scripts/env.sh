@@ -6,6 +6,15 @@ set -euo pipefail
 AD_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$AD_ROOT"
 export UV_LINK_MODE="${UV_LINK_MODE:-hardlink}"   # link from uv's cache instead of copying GBs of torch
+# Another virtual environment may be active (a clone beside a checkout): leave it, so that uv is
+# bootstrapped with the system's python3 (a uv-made venv has no pip) and nothing lands in it.
+if [ -n "${VIRTUAL_ENV:-}" ] && [ "$VIRTUAL_ENV" != "$AD_ROOT/.venv" ]; then
+    echo "[env] leaving the active virtual environment $VIRTUAL_ENV" >&2
+    PATH="$(printf '%s' "$PATH" | tr ':' '\n' | grep -vxF "$VIRTUAL_ENV/bin" | paste -sd: -)"
+    unset VIRTUAL_ENV PYTHONHOME
+fi
+case ":$PATH:" in *":$HOME/.local/bin:"*) ;; *) [ -x "$HOME/.local/bin/uv" ] && PATH="$HOME/.local/bin:$PATH" ;; esac
+export PATH
 if ! command -v uv >/dev/null 2>&1; then
     echo "[env] installing uv (python3 -m pip install --user uv)" >&2
     python3 -m pip install --quiet --user uv
