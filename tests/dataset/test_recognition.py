@@ -207,3 +207,28 @@ def test_refitted_statistics_change_the_dataset_hash(tmp_path: Path) -> None:
     p.unlink()
     with pytest.raises(FileNotFoundError, match="fit-recognition-model"):
         cfg.content_hash()
+
+
+
+def test_distress_curves_and_the_plot(tmp_path: Path) -> None:
+    from acousticdiffusion.dataset.recognition_fit import distress_curves, plot_stats
+
+    rng = np.random.default_rng(0)
+    dec = [TrackDecisions(_track(c, "caller" if c.startswith("caller") else "speaker"), 0.5 * np.arange(1, n + 1),
+                          rng.normal(2.0, 1.0, n), rng.uniform(0.05, 0.95, n))
+           for c in ("caller_female", "speech_male") for n in (8, 6, 3)]
+    dec.append(TrackDecisions(_track("noise", "distractor"), np.array([0.5, 1.0]), np.array([-2.0, -1.0]),
+                              np.array([0.1, 0.2])))
+    st = fit_stats(dec)
+    curves = distress_curves(st, dec, 10)
+    assert set(curves) == {"caller_female", "speech_male"}  # speech classes only, pooled rows left out
+    emp, fit = curves["caller_female"]
+    mine = [d.distress for d in dec if d.track.cls == "caller_female"]
+    assert emp[0] == pytest.approx(np.median([m[0] for m in mine]))
+    assert emp[5] == pytest.approx(np.median([m[5] for m in mine if m.size > 5]))
+    assert np.isnan(emp[8]) and np.isnan(emp[9])  # no track has a 9th decision
+    d = st.row("caller_female").distress
+    assert d is not None
+    assert fit[0] == pytest.approx(1 / (1 + np.exp(-d.mean[0]))) and fit[9] == pytest.approx(1 / (1 + np.exp(-d.mean[-1])))
+    out = plot_stats(st, dec, tmp_path / "sub" / "model.png")
+    assert out.is_file() and out.stat().st_size > 10_000

@@ -28,7 +28,7 @@ from acousticdiffusion.dataset.recognition import (
     RecognitionStats,
     distress_bin,
 )
-from acousticdiffusion.logodds import logit
+from acousticdiffusion.logodds import logit, sigmoid
 from acousticdiffusion.recognizer.fit.corpus_eval import TrackDecisions
 
 
@@ -145,15 +145,38 @@ def fit_stats(decisions: Sequence[TrackDecisions], hop_s: float = 0.5) -> Recogn
     return RecognitionStats(first_s=q(delay, 50), hop_s=hop_s, classes=classes, report=report)
 
 
+def distress_curves(stats: RecognitionStats, decisions: Sequence[TrackDecisions],
+                    k_max: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per speech class with a distress fit: the corpus's median distress probability at each of the
+    first ``k_max`` decisions of a track (NaN where no track is that long) and the fitted model's
+    median there (the sigmoid of the decision bin's mean logit: the sigmoid is monotone, so it maps
+    the normal logit's median to the probability's)."""
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for c, row in sorted(stats.classes.items()):
+        if row.distress is None or c in POOLED.values():
+            continue
+        series = [np.asarray(d.distress) for d in decisions
+                  if d.track.cls == c and d.track.speech and d.distress is not None and d.t.size]
+        if not series:
+            continue
+        emp = np.array([np.median([v[k] for v in series if v.size > k]) if any(v.size > k for v in series)
+                        else np.nan for k in range(k_max)])
+        fit = sigmoid(np.asarray(row.distress.mean)[np.minimum(np.arange(k_max), DISTRESS_BINS - 1)])
+        out[c] = (emp, fit)
+    return out
+
+
 def plot_stats(stats: RecognitionStats, decisions: Sequence[TrackDecisions], path: str | Path) -> Path:
-    """Left: P(correct) per decision index, corpus vs the fitted chain (its exact marginal); right:
-    the per-class first-decision and break/mend probabilities."""
+    """Left: P(correct) per decision index, corpus vs the fitted chain (its exact marginal); middle:
+    the per-class first-decision and break/mend probabilities; right: the median distress probability
+    per decision index of the speech classes, corpus vs the fitted model (the median of the sampled
+    probability is the sigmoid of the bin's mean logit, as the sigmoid is monotone)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (a, b, d_ax) = plt.subplots(1, 3, figsize=(16, 4))
     k_max = 20
     for c, row in sorted(stats.classes.items()):
         oks = [d.attract == d.track.speech for d in decisions if d.track.cls == c and d.t.size]
@@ -176,6 +199,15 @@ def plot_stats(stats: RecognitionStats, decisions: Sequence[TrackDecisions], pat
     b.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
     b.set_ylabel("probability")
     b.legend(fontsize=8)
+    ages = np.arange(k_max) * stats.hop_s + stats.first_s
+    for c, (emp, fit) in distress_curves(stats, decisions, k_max).items():
+        (line,) = d_ax.plot(ages, emp, "o", ms=3, label=c)
+        d_ax.step(ages, fit, where="mid", color=line.get_color(), lw=1)
+    d_ax.set_xlabel("track age at the decision (s)")
+    d_ax.set_ylabel("distress probability (median)")
+    d_ax.set_ylim(-0.02, 1.02)
+    d_ax.set_title("distress of speech tracks: corpus (dots) vs fit (steps)")
+    d_ax.legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
