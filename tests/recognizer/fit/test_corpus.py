@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from acousticdiffusion.recognizer.fit.corpus_eval import TrackDecisions, level_bin, score
-from acousticdiffusion.recognizer.fit.corpus_tracks import HOP, CorpusTrack, corpus_tracks, scene_tracks
+from acousticdiffusion.recognizer.fit.corpus_tracks import HOP, CorpusTrack, corpus_tracks, scene_tracks, track_hops
 
 SLICE = Path(__file__).resolve().parents[2] / "data" / "odas_corpus"
 
@@ -28,6 +28,16 @@ def test_slice_tracks_follow_the_truth() -> None:
     assert {t.split for t in tracks} == {"fit", "val"}
     assert all(t.split == "val" for t in corpus_tracks(SLICE, "val"))
     assert scene_tracks(SLICE / "scenes" / "0000", min_hops=10**6) == []
+
+
+def test_track_hops_pair_sst_stamp_h_plus_1_with_hop_h() -> None:
+    ts = np.array([1, 2, 4, 5, 9])  # no message for hops 2, 5-7
+    ids = np.array([[7, 0, 0, 0], [0, 7, 0, 0], [3, 0, 0, 7], [0, 0, 0, 0], [7, 3, 0, 0]])
+    hops, slots = track_hops(ts, ids, 8, 7)
+    assert hops.tolist() == [0, 1, 3] and slots.tolist() == [0, 1, 3]
+    assert track_hops(ts, ids, 10, 7)[0].tolist() == [0, 1, 3, 8]  # stamp 9 is hop 8, past n_hops=8 above
+    assert track_hops(ts, ids, 10, 3)[1].tolist() == [0, 1]
+    assert track_hops(ts, ids, 10, 42)[0].size == 0
 
 
 def _track(cls: str, role: str, scene: str = "s", onset: float = 1.0, others: tuple[str, ...] = ()) -> CorpusTrack:

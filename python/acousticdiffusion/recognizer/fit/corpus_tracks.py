@@ -61,6 +61,22 @@ def _read_audio(path: Path) -> np.ndarray:
     return audio
 
 
+def track_hops(sst_timestamps: np.ndarray, sst_ids: np.ndarray, n_hops: int, track_id: int) -> tuple[np.ndarray, np.ndarray]:
+    """The separated-audio hops (of the first ``n_hops``) in which SST gives ``track_id`` a slot, and
+    that slot at each: SST message with timeStamp h + 1 pairs with hop h."""
+    row = {int(t): i for i, t in enumerate(sst_timestamps)}
+    hops, slots = [], []
+    for h in range(n_hops):
+        i = row.get(h + 1)
+        if i is None:
+            continue
+        hit = np.flatnonzero(sst_ids[i] == track_id)
+        if hit.size:
+            hops.append(h)
+            slots.append(int(hit[0]))
+    return np.asarray(hops, dtype=np.int64), np.asarray(slots, dtype=np.int64)
+
+
 def scene_tracks(folder: str | Path, min_hops: int = 32) -> list[CorpusTrack]:
     """The labelled tracks of one corpus scene folder that hold a slot for at least ``min_hops``."""
     folder = Path(folder)
@@ -70,24 +86,14 @@ def scene_tracks(folder: str | Path, min_hops: int = 32) -> list[CorpusTrack]:
     n = min(audio.shape[0] // HOP, len(sst))
     ts = np.asarray(sst.timestamp)
     ids = np.asarray(sst.id)
-    # SST message with timeStamp h + 1 pairs with hop h
-    row = {int(t): i for i, t in enumerate(ts)}
     sources = {s["name"]: s for s in truth["sources"]}
     seen: set[str] = set()
     out: list[CorpusTrack] = []
     for key in sorted(truth["tracks"], key=lambda k: int(k)):
         tid = int(key)
         info = truth["tracks"][key]
-        hops, slots = [], []
-        for h in range(n):
-            i = row.get(h + 1)
-            if i is None:
-                continue
-            hit = np.flatnonzero(ids[i] == tid)
-            if hit.size:
-                hops.append(h)
-                slots.append(int(hit[0]))
-        if len(hops) < min_hops:
+        hop_idx, slots = track_hops(ts, ids, n, tid)
+        if hop_idx.size < min_hops:
             continue
         src = info.get("source")
         s = sources.get(src) if src else None
@@ -96,8 +102,7 @@ def scene_tracks(folder: str | Path, min_hops: int = 32) -> list[CorpusTrack]:
         dup = bool(src) and src in seen
         if src:
             seen.add(src)
-        hop_idx = np.asarray(hops)
-        chunks = audio[: n * HOP].reshape(n, HOP, audio.shape[1])[hop_idx, :, np.asarray(slots)]
+        chunks = audio[: n * HOP].reshape(n, HOP, audio.shape[1])[hop_idx, :, slots]
         others = tuple(o["cls"] for o in truth["sources"] if o["name"] != src)
         out.append(CorpusTrack(
             scene=folder.name, split=str(truth.get("split", "")), track_id=tid, cls=cls, role=role,
