@@ -14,9 +14,11 @@ from acousticdiffusion.policy.config import PolicyConfig
 from acousticdiffusion.policy.data import Stats
 from acousticdiffusion.policy.normalize import RangeNormalizer
 from acousticdiffusion.policy.sampler import SamplerSpec, sample_candidates
-from acousticdiffusion.runtime.candidates import CandidateConfig, CandidatePlanner, belief, mass_reached, retime
+from acousticdiffusion.runtime.candidates import (CandidateConfig, CandidatePlanner, bearing_off, belief, mass_reached,
+                                                  preferred_bearing, retime)
+from acousticdiffusion.tomlconfig import ConfigError
 from acousticdiffusion.windows import layout as L
-from acousticdiffusion.windows.builder import TrackView, WindowInputs
+from acousticdiffusion.windows.builder import TargetView, TrackView, WindowInputs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -249,3 +251,75 @@ def test_sample_candidates_takes_explicit_noise_of_the_right_shape() -> None:
     for bad in (np.ones((2, 80, 2)), np.full((3, 80, 2), np.nan)):
         with pytest.raises(ValueError, match=r"noise: expected finite values of shape \(3, 80, 2\)"):
             sample_candidates(pol, CFG, STATS, *ins, k=3, rng=np.random.default_rng(0), sampler=pol.sampler, noise=bad)
+
+
+def end_bearing(path: np.ndarray) -> float:
+    return math.atan2(float(path[-1, 1]), float(path[-1, 0]))
+
+
+def test_bearing_off_is_the_wrapped_angle_and_pi_for_a_path_that_barely_moves() -> None:
+    ends = np.array([[1.0, 0.0], [0.0, 2.0], [-1.0, -0.01], [0.01, 0.01]])
+    off = bearing_off(ends, math.radians(170.0))
+    assert off[0] == pytest.approx(math.radians(170.0))
+    assert off[1] == pytest.approx(math.radians(80.0))
+    assert off[2] == pytest.approx(math.radians(10.0) + math.atan2(0.01, 1.0))  # across the +-180 deg seam
+    assert off[3] == pytest.approx(math.pi)
+
+
+def test_the_preferred_bearing_comes_from_the_tick_or_from_where_it_was_last_heard() -> None:
+    caller = TrackView(7, -0.5, 1.0, True, 0.9)
+    other = TrackView(6, 1.4, 1.0, True, 0.6)
+    w = dataclasses.replace(window(tracks=(other, caller)), preferred_track=7)
+    assert preferred_bearing(w, 2.0) == pytest.approx(-0.5)
+    heard = dataclasses.replace(window(tracks=(other,)), preferred_track=7, target=TargetView(7, -0.45, 1.5))
+    assert preferred_bearing(heard, 2.0) == pytest.approx(-0.45)
+    assert preferred_bearing(heard, 1.0) is None  # too old
+    assert preferred_bearing(dataclasses.replace(heard, preferred_track=6), 2.0) == pytest.approx(1.4)
+    assert preferred_bearing(dataclasses.replace(heard, preferred_track=None), 2.0) is None
+    stale_id = dataclasses.replace(window(), preferred_track=7, target=TargetView(5, 0.3, 0.1))
+    assert preferred_bearing(stale_id, 2.0) is None  # a target of another track never counts
+
+
+def test_the_target_term_drives_toward_the_recognized_caller_not_the_belief_peak() -> None:
+    # the belief peaks on a calm talker at 90 deg; the recognizer prefers the caller at -30 deg
+    caller, talker = TrackView(7, ANGLES[1], 1.0, True, 0.95), TrackView(6, ANGLES[5], 1.0, True, 0.6)
+    w = dataclasses.replace(window(peak=(0.0, 2.5), tracks=(talker, caller)), preferred_track=7)
+    blind = planner(target_weight=0.0).plan(w, np.random.default_rng(0))
+    assert end_bearing(blind.path) == pytest.approx(ANGLES[5], abs=1e-4)
+    res = planner(target_weight=2.0).plan(w, np.random.default_rng(0))
+    assert end_bearing(res.path) == pytest.approx(ANGLES[1], abs=1e-4)
+    # without a preferred track the term is off: the belief decides
+    res = planner(target_weight=2.0).plan(dataclasses.replace(w, preferred_track=None), np.random.default_rng(0))
+    assert end_bearing(res.path) == pytest.approx(ANGLES[5], abs=1e-4)
+
+
+def test_a_caller_who_falls_silent_is_driven_to_until_silent_keep_s_then_a_stay() -> None:
+    caller = (TrackView(3, ANGLES[2], 1.0, True, 0.9),)
+    for keep, want in ((8.0, "path"), (0.0, "stay")):
+        p = CandidatePlanner(FanPolicy(ANGLES), CandidateConfig(k=8, align=False, silent_keep_s=keep))
+        first = p.plan(dataclasses.replace(window(peak=(2.5, 0.0), tracks=caller), preferred_track=3),
+                       np.random.default_rng(0))
+        assert end_bearing(first.path) == pytest.approx(0.0, abs=1e-4)
+        p.policy = FanPolicy(ANGLES, length=0.03)  # the policy now answers "no caller"
+        pose = (0.35, 0.0, 0.0)  # the robot drove 1 s of the plan
+        res = p.plan(window(t=1.0, pose=pose), np.random.default_rng(1))
+        assert res.action == want
+        if want == "path":
+            assert "no caller heard" in res.reason and res.path.shape == first.path.shape
+            # the rest of the first plan, in the new robot frame: it ends where the first one ended
+            assert res.path[-1, 0] + pose[0] == pytest.approx(first.path[-1, 0], abs=1e-5)
+            assert res.path[0, 0] == pytest.approx(first.path[10, 0] - pose[0], abs=1e-5)
+            later = p.plan(window(t=8.5, pose=pose), np.random.default_rng(2))
+            assert later.action == "stay"  # more than silent_keep_s after the plan
+    p = CandidatePlanner(FanPolicy(ANGLES), CandidateConfig(k=8, align=False, silent_keep_s=8.0))
+    p.plan(dataclasses.replace(window(peak=(2.5, 0.0), tracks=caller), preferred_track=3), np.random.default_rng(0))
+    p.policy = FanPolicy(ANGLES, length=0.03)
+    blocked = window(t=1.0, grid=wall(1.5, -1.0, 1.0))  # something now stands on the rest of the plan
+    assert p.plan(blocked, np.random.default_rng(1)).action == "stay"
+
+
+@pytest.mark.parametrize("key,value", [("target_weight", -1.0), ("target_max_age_s", float("nan")),
+                                       ("silent_keep_s", -0.5)])
+def test_bad_target_and_silence_settings_name_the_key(key: str, value: float) -> None:
+    with pytest.raises(ConfigError, match=rf"\[candidates\] `{key}`"):
+        CandidateConfig(**{key: value})  # type: ignore[arg-type]

@@ -27,8 +27,8 @@ def turning_odometry() -> list[OdomObs]:
     return [OdomObs(float(t), 0.0, 0.0, -math.radians(TURN_DEG_S) * float(t)) for t in np.arange(0.0, 12.2, 0.02)]
 
 
-def replay(name: str, odometry: list[OdomObs] | None = None):  # type: ignore[no-untyped-def]
-    cfg = RuntimeConfig()
+def replay(name: str, odometry: list[OdomObs] | None = None, cfg: RuntimeConfig | None = None):  # type: ignore[no-untyped-def]
+    cfg = cfg or RuntimeConfig()
     stage = load_stage(cfg)
     core = build_core(cfg, stage)
     folder = CAPTURES / name
@@ -56,6 +56,26 @@ def test_replay_with_a_competing_speaker_prefers_the_caller_once_recognized() ->
     speaker = math.remainder(math.radians(-100.0) + math.pi, 2 * math.pi)  # array-frame -100 deg, robot frame
     heads = [p.heading for p in plans if not p.hold and p.heading is not None and 3.6 <= p.t <= 9.9]
     assert all(abs(math.remainder(h - speaker, 2 * math.pi)) > math.radians(45.0) for h in heads)
+
+
+@needs_captures
+def test_the_recognized_caller_is_the_target_even_where_the_belief_peaks_on_the_calm_speaker() -> None:
+    """With the corpus-fitted recognizer the caller is preferred from 2.6 s, while the belief holds the
+    calm speaker (localized more often) and the caller's activity flickers out of most ticks: the
+    target term and the silent-caller rule keep the paths on the caller, also after both voices stop."""
+    import dataclasses
+
+    base = RuntimeConfig()
+    odas_rec = dataclasses.replace(base, runtime=dataclasses.replace(base.runtime, recognizer="recognizer/embedded-odas"))
+    plans, truth = replay("caller_vs_speaker", cfg=odas_rec)
+    err = tick_errors(plans, truth)
+    assert np.mean(err <= 30.0) >= 0.90, np.round(err[::5])
+    late = [p for p in plans if not p.hold and p.t is not None and p.t > 10.5]
+    assert late and all(p.action == "path" for p in late)  # the voices stopped at 9.9 s: it drives on
+    off = dataclasses.replace(odas_rec, candidates=dataclasses.replace(odas_rec.candidates, target_weight=0.0,
+                                                                       silent_keep_s=0.0))
+    plans, truth = replay("caller_vs_speaker", cfg=off)
+    assert np.mean(tick_errors(plans, truth) <= 30.0) < 0.85  # what the two rules lift (70 % here)
 
 
 @needs_captures

@@ -3,14 +3,17 @@
 ``CandidatePlanner`` draws ``k`` trajectories for a window in one batched ONNX call per DDIM step
 (``policy.sampler.sample_candidates``), aligns each one's heading as the paper does, rejects those
 that pass closer than ``robot_radius_m`` to an occupied cell of the window's occupancy grid, and
-scores the rest by the share of the caller belief (the ATTRACT field) they reach and by how far they
+scores the rest by the share of the caller belief (the ATTRACT field) they reach, by how far they
 leave the path being driven (the previous plan, shifted by the time since it was made; forgotten when
-the preferred track changes, so a newly recognized caller is not held back by the old target). Then:
+the preferred track changes, so a newly recognized caller is not held back by the old target) and by
+the angle between their end point and the recognizer's preferred caller (``target_weight``; its
+bearing where ODAS last accepted it, ``WindowInputs.target``). Then:
 
 * every candidate collides: a ``rotate`` (turn in place toward the belief's bearing; turning cannot
   hit anything for a round robot), with the reason;
 * the chosen path barely moves (``stay_below_m``: the policy's "no caller" answer) and no track
-  attracts: an explicit ``stay``, instead of a few centimetres pointing anywhere;
+  attracts: the rest of the last plan while it is at most ``silent_keep_s`` old (a caller who fell
+  silent is still there), else an explicit ``stay``, instead of a few centimetres pointing anywhere;
 * the belief is confident (ATTRACT confidence >= ``confident_min``): the path is re-timed so it is
   driven at ``v_max`` (its shape unchanged; it ends earlier and the robot waits at its end).
 
@@ -29,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from acousticdiffusion.angles import wrap
 from acousticdiffusion.field import ATTRACT, READOUT_FIELDS
 from acousticdiffusion.occupancy.grid import clearance
 from acousticdiffusion.policy.align import align_heading
@@ -51,7 +55,7 @@ class CandidateConfig:
     """TOML ``[candidates]``; ``enabled = false`` is the paper's planner (one draw, aligned, no checks)."""
 
     enabled: bool = True
-    k: int = 4
+    k: int = 8
     """Candidates drawn per plan (one batched call per DDIM step)."""
     robot_radius_m: float = 0.25
     """Clearance a candidate must keep from every occupied cell (the runtime's ``[obstacles]`` value wins)."""
@@ -60,6 +64,14 @@ class CandidateConfig:
     mass_weight: float = 1.0
     consistency_weight: float = 0.5
     """Score penalty per metre of mean distance from the path being driven."""
+    target_weight: float = 2.0
+    """Score penalty per radian between a candidate's end-point bearing and the preferred ATTRACT track's
+    bearing (the recognizer's choice of caller; 0: off, the belief mass alone decides)."""
+    target_max_age_s: float = 2.0
+    """How long after it was last accepted (ODAS's activity flickers) the preferred track's bearing counts."""
+    silent_keep_s: float = 8.0
+    """When no track attracts any more (the caller fell silent and ODAS ended its track), keep driving the
+    previous plan toward the caller for up to this long after it was made, instead of a ``stay`` (0: off)."""
     warm_start: bool = False
     warm_t: int = 50
     """Warm start: the previous plan is noised to this timestep (of 100) and denoised from there."""
@@ -83,7 +95,7 @@ class CandidateConfig:
         check_int("candidates", self, "warm_t", 1, 99)
         check_numbers("candidates", self, "robot_radius_m", "mass_radius_m", "v_max", "gate_deg")
         check_numbers("candidates", self, "mass_weight", "consistency_weight", "stay_below_m", "confident_min",
-                      "min_attraction", strict=False)
+                      "min_attraction", "target_weight", "target_max_age_s", "silent_keep_s", strict=False)
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "candidates") -> CandidateConfig:
@@ -109,6 +121,26 @@ def mass_reached(ends: F64, p: F64, radius: float) -> F64:
     """Per end point (K, 2): the belief within ``radius`` of it."""
     d2 = ((_CENTRES[None] - ends[:, None, None, :]) ** 2).sum(axis=-1)
     return (p[None] * (d2 <= radius * radius)).sum(axis=(1, 2))
+
+
+def preferred_bearing(window: WindowInputs, max_age_s: float) -> float | None:
+    """Robot-frame bearing of the window's preferred ATTRACT track: from the newest tick when it is among
+    its tracks, else where it was last accepted if that is at most ``max_age_s`` old (else None)."""
+    for t in window.tracks:
+        if t.track_id == window.preferred_track and t.attract:
+            return float(t.bearing)
+    tg = window.target
+    if tg is not None and tg.track_id == window.preferred_track and tg.age_s <= max_age_s:
+        return float(tg.bearing)
+    return None
+
+
+def bearing_off(ends: F64, bearing: float, min_distance: float = 0.05) -> F64:
+    """Per end point (K, 2): |angle| (radians) between its bearing from the robot and ``bearing``; pi for
+    an end point closer than ``min_distance`` (a path that barely moves points nowhere)."""
+    ends = np.asarray(ends, dtype=np.float64)
+    off = np.abs(wrap(np.arctan2(ends[:, 1], ends[:, 0]) - bearing))
+    return np.where(np.hypot(ends[:, 0], ends[:, 1]) < min_distance, math.pi, off)
 
 
 def to_odom(pose: tuple[float, float, float], pts: F64) -> F64:
@@ -170,6 +202,27 @@ class CandidatePlanner:
         rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
         return to_robot(window.pose, rest)
 
+    def _silent_keep(self, window: WindowInputs) -> tuple[F64, float] | None:
+        """The rest of the previous plan (current robot frame) and its age, while ``silent_keep_s`` allows
+        it, the rest still moves and it keeps clear of the window's grid; else None."""
+        p, cfg = self._prev, self.cfg
+        if p is None or cfg.silent_keep_s <= 0 or not 0.0 <= window.t - p.t <= cfg.silent_keep_s:
+            return None
+        shift = int(round((window.t - p.t) / L.TICK_S))
+        rest = p.path_odom[shift:]
+        if rest.shape[0] < 2:
+            return None
+        here = to_robot(window.pose, rest)
+        if float(np.hypot(here[:, 0], here[:, 1]).max()) < cfg.stay_below_m:
+            return None  # already at its end
+        if window.grid is not None:
+            occ = window.grid.occupied_points()
+            now = float(clearance(np.array([window.pose[:2]]), occ)[0])
+            if clearance(rest, occ, reach=self.radius + 0.5).min() < min(self.radius, now - 0.02):
+                return None
+        n = p.path_odom.shape[0]
+        return np.vstack([here, np.repeat(here[-1:], n - here.shape[0], axis=0)]), window.t - p.t
+
     def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
         cfg = self.cfg
         timed = TimedBackend(self.policy)
@@ -217,12 +270,22 @@ class CandidatePlanner:
         score = cfg.mass_weight * mass_reached(cands[:, -1], belief(window.arrays["bev"]), cfg.mass_radius_m)
         if prev is not None and cfg.consistency_weight > 0:
             score = score - cfg.consistency_weight * np.hypot(*(cands - prev[None]).transpose(2, 0, 1)).mean(axis=1)
+        target = preferred_bearing(window, cfg.target_max_age_s)
+        if target is not None and cfg.target_weight > 0:
+            score = score - cfg.target_weight * bearing_off(cands[:, -1], target)
         score = np.where(free, score, -np.inf)
         best = int(np.argmax(score))
         path = cands[best]
         stages["select"] = (time.perf_counter() - t2) * 1e3
         reach = float(np.hypot(path[:, 0], path[:, 1]).max())
         if reach < cfg.stay_below_m and not any(t.attract for t in window.tracks):
+            kept = self._silent_keep(window)
+            if kept is not None:
+                rest, age = kept
+                return PlannerResult(rest.astype(np.float32), src, 0.0, stages, candidates=int(cfg.k),
+                                     rejected=int((~free).sum()),
+                                     reason=f"no caller heard: driving on the plan of {age:.1f} s ago toward its "
+                                            f"last bearing")
             self._prev = None
             return PlannerResult(np.zeros((0, 2), np.float32), src, 0.0, stages, action="stay",
                                  reason=f"stay: no caller (the policy's path reaches {reach:.2f} m)")

@@ -66,6 +66,16 @@ class TrackView:
 
 
 @dataclasses.dataclass(frozen=True)
+class TargetView:
+    """Where the preferred ATTRACT track was last heard: ODAS's activity flickers between ticks, so the
+    caller is often missing from the newest tick's accepted tracks while the recognizer still prefers it."""
+
+    track_id: int
+    bearing: float  # robot frame of the window's tick, radians (its odom-frame bearing when last accepted)
+    age_s: float  # since the tick it was last accepted at
+
+
+@dataclasses.dataclass(frozen=True)
 class WindowInputs:
     """One window's policy inputs (layout.INPUT_ARRAYS) at tick ``k``."""
 
@@ -77,6 +87,11 @@ class WindowInputs:
     tracks: tuple[TrackView, ...] = ()
     grid: OccupancyGrid | None = None
     """The odom-frame occupancy grid the ``occupancy`` array was rendered from (None: no grid, free)."""
+    target: TargetView | None = None
+    """The preferred track's last accepted bearing (None: no preferred track, or never accepted yet)."""
+
+
+_HEARD_MAX = 64  # tracks whose last accepted bearing is remembered
 
 
 def _rel(p0: tuple[float, float, float], p1: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -101,6 +116,7 @@ class WindowBuilder:
         self._latent: F32 | None = None
         self._preferred: int | None = None
         self._views: tuple[TrackView, ...] = ()
+        self._heard: dict[int, tuple[float, float]] = {}  # track -> (time, odom-frame bearing) last accepted
         self._grid: OccupancyGrid | None = None
 
     @property
@@ -176,6 +192,11 @@ class WindowBuilder:
             self.field.observe(np.asarray(theta), np.asarray(kappa), np.asarray(chan, dtype=np.int64))
         self._rays = (theta, kappa, chan)
         self._views = tuple(views)
+        for v in views:
+            self._heard[v.track_id] = (tick.t, wrap(tick.pose[2] + v.bearing))
+        if len(self._heard) > _HEARD_MAX:  # ODAS numbers tracks without end: keep the most recent ones
+            for tid in sorted(self._heard, key=lambda i: self._heard[i][0])[:len(self._heard) - _HEARD_MAX]:
+                del self._heard[tid]
         self._tokens.append(tokens)
         self._poses.append(tick.pose)
         best = [r for r in roles.values() if r.rank == 0 and r.role is Role.ATTRACT]
@@ -226,4 +247,13 @@ class WindowBuilder:
             shape, dtype = L.ARRAYS[name]
             if np.shape(arr) != shape:
                 raise AssertionError(f"window array {name} has shape {np.shape(arr)}, layout says {shape}")
-        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred, self._views, self._grid)
+        return WindowInputs(self._k, self._t, self._pose, arrays, self._preferred, self._views, self._grid,
+                            self.target())
+
+    def target(self) -> TargetView | None:
+        """The preferred ATTRACT track's bearing when it was last accepted, in the newest tick's robot frame
+        (None without a preferred track, or before it was first accepted)."""
+        if self._preferred is None or self._pose is None or self._preferred not in self._heard:
+            return None
+        t, odom_bearing = self._heard[self._preferred]
+        return TargetView(self._preferred, wrap(odom_bearing - self._pose[2]), self._t - t)
