@@ -39,6 +39,9 @@ V = {
  "rtn0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, carry_noise=True, consistency_weight=0.0)),
  "rtn2": lambda: CandidatePlanner(pol, dataclasses.replace(RC, carry_noise=True, consistency_weight=2.0)),
  "rtc2": lambda: CandidatePlanner(pol, dataclasses.replace(RC, consistency_weight=2.0)),
+ "rtk0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, silent_keep_s=0.0)),
+ "rtt0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, target_weight=0.0)),
+ "rtk4": lambda: CandidatePlanner(pol, dataclasses.replace(RC, k=4, target_weight=0.0, silent_keep_s=0.0)),
  "k1i": lambda: CandidatePlanner(pol, CandidateConfig(k=1, consistency_weight=0, inpaint_prefix=7, confident_min=9)),
 }
 res = {v: [] for v in variants}

@@ -16,8 +16,10 @@ def test_bench_policy_prints_one_json_object(tmp_path) -> None:
          "--model", "random"],
         capture_output=True, text=True, check=True, timeout=600,
     )
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
     r = json.loads(proc.stdout)
-    assert r["weights"] == "random" and r["k"] == 4 and r["threads"] >= 1
+    assert r["weights"] == "random" and r["k"] == RuntimeConfig().candidates.k and r["threads"] >= 1
     fast, slow = r["samplers"]["onestep"], r["samplers"]["ddim16"]
     assert fast["network_calls"] == 1 and slow["network_calls"] == 16
     for row in (fast, slow):
