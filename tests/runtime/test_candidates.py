@@ -286,11 +286,23 @@ def test_the_target_term_drives_toward_the_recognized_caller_not_the_belief_peak
     w = dataclasses.replace(window(peak=(0.0, 2.5), tracks=(talker, caller)), preferred_track=7)
     blind = planner(target_weight=0.0).plan(w, np.random.default_rng(0))
     assert end_bearing(blind.path) == pytest.approx(ANGLES[5], abs=1e-4)
-    res = planner(target_weight=2.0).plan(w, np.random.default_rng(0))
+    res = planner(target_weight=2.0, target_tolerance_deg=0.0).plan(w, np.random.default_rng(0))
     assert end_bearing(res.path) == pytest.approx(ANGLES[1], abs=1e-4)
+    res = planner(target_weight=2.0, target_tolerance_deg=30.0).plan(w, np.random.default_rng(0))
+    assert abs(end_bearing(res.path) - ANGLES[1]) <= math.radians(30.0) + 1e-6  # toward the caller, not 90 deg
     # without a preferred track the term is off: the belief decides
     res = planner(target_weight=2.0).plan(dataclasses.replace(w, preferred_track=None), np.random.default_rng(0))
     assert end_bearing(res.path) == pytest.approx(ANGLES[5], abs=1e-4)
+
+
+def test_within_the_tolerance_the_belief_chooses_not_one_tick_of_bearing() -> None:
+    # the belief (many ticks) says 0 deg; this tick's ODAS bearing of the caller says -30 deg
+    caller = TrackView(7, ANGLES[1], 1.0, True, 0.95)
+    w = dataclasses.replace(window(peak=(2.5, 0.0), tracks=(caller,)), preferred_track=7)
+    res = planner(target_weight=2.0, target_tolerance_deg=30.0).plan(w, np.random.default_rng(0))
+    assert end_bearing(res.path) == pytest.approx(ANGLES[2], abs=1e-4)
+    res = planner(target_weight=2.0, target_tolerance_deg=0.0).plan(w, np.random.default_rng(0))
+    assert end_bearing(res.path) == pytest.approx(ANGLES[1], abs=1e-4)  # 2 x 0.52 rad outweighs the mass of 1
 
 
 def test_a_caller_who_falls_silent_is_driven_to_until_silent_keep_s_then_a_stay() -> None:
@@ -319,6 +331,7 @@ def test_a_caller_who_falls_silent_is_driven_to_until_silent_keep_s_then_a_stay(
 
 
 @pytest.mark.parametrize("key,value", [("target_weight", -1.0), ("target_max_age_s", float("nan")),
+                                       ("target_tolerance_deg", -5.0),
                                        ("silent_keep_s", -0.5)])
 def test_bad_target_and_silence_settings_name_the_key(key: str, value: float) -> None:
     with pytest.raises(ConfigError, match=rf"\[candidates\] `{key}`"):

@@ -65,8 +65,13 @@ class CandidateConfig:
     consistency_weight: float = 0.5
     """Score penalty per metre of mean distance from the path being driven."""
     target_weight: float = 2.0
-    """Score penalty per radian between a candidate's end-point bearing and the preferred ATTRACT track's
-    bearing (the recognizer's choice of caller; 0: off, the belief mass alone decides)."""
+    """Score penalty per radian by which a candidate's end-point bearing is more than ``target_tolerance_deg``
+    off the preferred ATTRACT track's bearing (the recognizer's choice of caller; 0: off, the belief mass
+    alone decides)."""
+    target_tolerance_deg: float = 30.0
+    """Within this of the preferred track's bearing the target term is 0: it rejects candidates that head
+    for another voice, and leaves the choice among those toward the caller to the belief and consistency
+    (one tick's ODAS bearing is noisier than the belief)."""
     target_max_age_s: float = 2.0
     """How long after it was last accepted (ODAS's activity flickers) the preferred track's bearing counts."""
     silent_keep_s: float = 8.0
@@ -95,7 +100,8 @@ class CandidateConfig:
         check_int("candidates", self, "warm_t", 1, 99)
         check_numbers("candidates", self, "robot_radius_m", "mass_radius_m", "v_max", "gate_deg")
         check_numbers("candidates", self, "mass_weight", "consistency_weight", "stay_below_m", "confident_min",
-                      "min_attraction", "target_weight", "target_max_age_s", "silent_keep_s", strict=False)
+                      "min_attraction", "target_weight", "target_tolerance_deg", "target_max_age_s", "silent_keep_s",
+                      strict=False)
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "candidates") -> CandidateConfig:
@@ -272,7 +278,8 @@ class CandidatePlanner:
             score = score - cfg.consistency_weight * np.hypot(*(cands - prev[None]).transpose(2, 0, 1)).mean(axis=1)
         target = preferred_bearing(window, cfg.target_max_age_s)
         if target is not None and cfg.target_weight > 0:
-            score = score - cfg.target_weight * bearing_off(cands[:, -1], target)
+            excess = np.maximum(bearing_off(cands[:, -1], target) - math.radians(cfg.target_tolerance_deg), 0.0)
+            score = score - cfg.target_weight * excess
         score = np.where(free, score, -np.inf)
         best = int(np.argmax(score))
         path = cands[best]
