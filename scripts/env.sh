@@ -19,6 +19,11 @@ if ! command -v uv >/dev/null 2>&1; then
     echo "[env] installing uv (python3 -m pip install --user uv)" >&2
     python3 -m pip install --quiet --user uv
     export PATH="$HOME/.local/bin:$PATH"
+    if ! command -v uv >/dev/null 2>&1; then  # e.g. pip's record of uv without its binary
+        echo "[env] uv is still not on PATH after 'python3 -m pip install --user uv'; install it" \
+             "(python3 -m pip install --user --force-reinstall uv) and run again" >&2
+        exit 1
+    fi
 fi
 if [ ! -x .venv/bin/python ]; then
     echo "[env] creating .venv" >&2
