@@ -266,24 +266,22 @@ def test_bearing_off_is_the_wrapped_angle_and_pi_for_a_path_that_barely_moves() 
     assert off[3] == pytest.approx(math.pi)
 
 
-def test_the_preferred_bearing_comes_from_the_tick_or_from_where_it_was_last_heard() -> None:
-    caller = TrackView(7, -0.5, 1.0, True, 0.9)
-    other = TrackView(6, 1.4, 1.0, True, 0.6)
-    w = dataclasses.replace(window(tracks=(other, caller)), preferred_track=7)
-    assert preferred_bearing(w, 2.0) == pytest.approx(-0.5)
-    heard = dataclasses.replace(window(tracks=(other,)), preferred_track=7, target=TargetView(7, -0.45, 1.5))
+def test_the_preferred_bearing_is_where_the_caller_was_last_heard_while_that_is_recent() -> None:
+    heard = dataclasses.replace(window(), preferred_track=7, target=TargetView(7, -0.45, 1.5))
     assert preferred_bearing(heard, 2.0) == pytest.approx(-0.45)
     assert preferred_bearing(heard, 1.0) is None  # too old
-    assert preferred_bearing(dataclasses.replace(heard, preferred_track=6), 2.0) == pytest.approx(1.4)
-    assert preferred_bearing(dataclasses.replace(heard, preferred_track=None), 2.0) is None
-    stale_id = dataclasses.replace(window(), preferred_track=7, target=TargetView(5, 0.3, 0.1))
-    assert preferred_bearing(stale_id, 2.0) is None  # a target of another track never counts
+    assert preferred_bearing(dataclasses.replace(heard, target=None), 2.0) is None
+
+
+def caller_window(bearing: float, peak: tuple, tracks: tuple = ()) -> WindowInputs:
+    """A window whose preferred track 7 was accepted at ``bearing`` in this tick."""
+    return dataclasses.replace(window(peak=peak, tracks=tracks), preferred_track=7, target=TargetView(7, bearing, 0.0))
 
 
 def test_the_target_term_drives_toward_the_recognized_caller_not_the_belief_peak() -> None:
     # the belief peaks on a calm talker at 90 deg; the recognizer prefers the caller at -30 deg
     caller, talker = TrackView(7, ANGLES[1], 1.0, True, 0.95), TrackView(6, ANGLES[5], 1.0, True, 0.6)
-    w = dataclasses.replace(window(peak=(0.0, 2.5), tracks=(talker, caller)), preferred_track=7)
+    w = caller_window(ANGLES[1], (0.0, 2.5), (talker, caller))
     blind = planner(target_weight=0.0).plan(w, np.random.default_rng(0))
     assert end_bearing(blind.path) == pytest.approx(ANGLES[5], abs=1e-4)
     res = planner(target_weight=2.0, target_tolerance_deg=0.0).plan(w, np.random.default_rng(0))
@@ -291,14 +289,14 @@ def test_the_target_term_drives_toward_the_recognized_caller_not_the_belief_peak
     res = planner(target_weight=2.0, target_tolerance_deg=30.0).plan(w, np.random.default_rng(0))
     assert abs(end_bearing(res.path) - ANGLES[1]) <= math.radians(30.0) + 1e-6  # toward the caller, not 90 deg
     # without a preferred track the term is off: the belief decides
-    res = planner(target_weight=2.0).plan(dataclasses.replace(w, preferred_track=None), np.random.default_rng(0))
+    res = planner(target_weight=2.0).plan(dataclasses.replace(w, preferred_track=None, target=None),
+                                          np.random.default_rng(0))
     assert end_bearing(res.path) == pytest.approx(ANGLES[5], abs=1e-4)
 
 
 def test_within_the_tolerance_the_belief_chooses_not_one_tick_of_bearing() -> None:
     # the belief (many ticks) says 0 deg; this tick's ODAS bearing of the caller says -30 deg
-    caller = TrackView(7, ANGLES[1], 1.0, True, 0.95)
-    w = dataclasses.replace(window(peak=(2.5, 0.0), tracks=(caller,)), preferred_track=7)
+    w = caller_window(ANGLES[1], (2.5, 0.0), (TrackView(7, ANGLES[1], 1.0, True, 0.95),))
     res = planner(target_weight=2.0, target_tolerance_deg=30.0).plan(w, np.random.default_rng(0))
     assert end_bearing(res.path) == pytest.approx(ANGLES[2], abs=1e-4)
     res = planner(target_weight=2.0, target_tolerance_deg=0.0).plan(w, np.random.default_rng(0))

@@ -130,15 +130,10 @@ def mass_reached(ends: F64, p: F64, radius: float) -> F64:
 
 
 def preferred_bearing(window: WindowInputs, max_age_s: float) -> float | None:
-    """Robot-frame bearing of the window's preferred ATTRACT track: from the newest tick when it is among
-    its tracks, else where it was last accepted if that is at most ``max_age_s`` old (else None)."""
-    for t in window.tracks:
-        if t.track_id == window.preferred_track and t.attract:
-            return float(t.bearing)
+    """Robot-frame bearing of the window's preferred ATTRACT track where it was last accepted (the newest
+    tick's, age 0, when it is among its tracks), if that is at most ``max_age_s`` old; else None."""
     tg = window.target
-    if tg is not None and tg.track_id == window.preferred_track and tg.age_s <= max_age_s:
-        return float(tg.bearing)
-    return None
+    return tg.bearing if tg is not None and tg.age_s <= max_age_s else None
 
 
 def bearing_off(ends: F64, bearing: float, min_distance: float = 0.05) -> F64:
@@ -194,12 +189,12 @@ class CandidatePlanner:
         self.radius = cfg.robot_radius_m if robot_radius_m is None else robot_radius_m
         self._prev: _Previous | None = None
 
-    def _previous_here(self, window: WindowInputs) -> F64 | None:
+    def _rest_of_previous(self, window: WindowInputs) -> F64 | None:
         """The previous plan from the current tick on, in the current robot frame (horizon, 2), padded with
-        its end point; None without one, when it is over, or when the preferred track has changed."""
+        its end point; None without one or when it is over."""
         p = self._prev
-        if p is None or p.target != window.preferred_track:
-            return None  # a new target (or none any more): nothing to stay consistent with
+        if p is None:
+            return None
         shift = int(round((window.t - p.t) / L.TICK_S))
         n = p.path_odom.shape[0]
         if shift < 0 or shift >= n:
@@ -208,26 +203,35 @@ class CandidatePlanner:
         rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
         return to_robot(window.pose, rest)
 
+    def _previous_here(self, window: WindowInputs) -> F64 | None:
+        """The rest of the previous plan while the preferred track is the one it was planned for."""
+        if self._prev is None or self._prev.target != window.preferred_track:
+            return None  # a new target (or none any more): nothing to stay consistent with
+        return self._rest_of_previous(window)
+
+    def _collision_free(self, window: WindowInputs, paths: F64) -> npt.NDArray[np.bool_]:
+        """Per robot-frame path (K, horizon, 2): it keeps ``robot_radius_m`` from every occupied cell of the
+        window's grid (a robot already closer may leave along a path that gets no closer); all free
+        without a grid."""
+        if window.grid is None:
+            return np.ones(paths.shape[0], dtype=bool)
+        occ = window.grid.occupied_points()
+        here = float(clearance(np.array([window.pose[:2]]), occ)[0])
+        need = min(self.radius, here - 0.02)
+        return clearance(to_odom(window.pose, paths), occ, reach=self.radius + 0.5).min(axis=1) >= need
+
     def _silent_keep(self, window: WindowInputs) -> tuple[F64, float] | None:
-        """The rest of the previous plan (current robot frame) and its age, while ``silent_keep_s`` allows
-        it, the rest still moves and it keeps clear of the window's grid; else None."""
-        p, cfg = self._prev, self.cfg
-        if p is None or cfg.silent_keep_s <= 0 or not 0.0 <= window.t - p.t <= cfg.silent_keep_s:
+        """The rest of the previous plan and its age while it is at most ``silent_keep_s`` old, still moves
+        and keeps clear of the window's grid; else None."""
+        cfg = self.cfg
+        if self._prev is None or cfg.silent_keep_s <= 0 or window.t - self._prev.t > cfg.silent_keep_s:
             return None
-        shift = int(round((window.t - p.t) / L.TICK_S))
-        rest = p.path_odom[shift:]
-        if rest.shape[0] < 2:
+        rest = self._rest_of_previous(window)
+        if rest is None or float(np.hypot(rest[:, 0], rest[:, 1]).max()) < cfg.stay_below_m:
+            return None  # over, or already at its end
+        if not self._collision_free(window, rest[None])[0]:
             return None
-        here = to_robot(window.pose, rest)
-        if float(np.hypot(here[:, 0], here[:, 1]).max()) < cfg.stay_below_m:
-            return None  # already at its end
-        if window.grid is not None:
-            occ = window.grid.occupied_points()
-            now = float(clearance(np.array([window.pose[:2]]), occ)[0])
-            if clearance(rest, occ, reach=self.radius + 0.5).min() < min(self.radius, now - 0.02):
-                return None
-        n = p.path_odom.shape[0]
-        return np.vstack([here, np.repeat(here[-1:], n - here.shape[0], axis=0)]), window.t - p.t
+        return rest, window.t - self._prev.t
 
     def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
         cfg = self.cfg
@@ -253,14 +257,7 @@ class CandidatePlanner:
             for i in range(cfg.k):
                 a, angles[i] = align_heading(cands[i], bearings, post, cfg.min_attraction, math.radians(cfg.gate_deg))
                 cands[i] = a
-        # collisions against the window's grid (odom frame); a robot already too close may still leave
-        free = np.ones(cfg.k, dtype=bool)
-        if window.grid is not None:
-            occ = window.grid.occupied_points()
-            odom = to_odom(window.pose, cands)
-            here = float(clearance(np.array([window.pose[:2]]), occ)[0])
-            need = min(self.radius, here - 0.02)
-            free = clearance(odom, occ, reach=self.radius + 0.5).min(axis=1) >= need
+        free = self._collision_free(window, cands)
         readout = np.asarray(window.arrays["readout"], dtype=np.float64)[ATTRACT]
         t2 = time.perf_counter()
         stages = {"encoder": timed.encoder_s * 1e3, "denoiser": timed.denoiser_s * 1e3,
