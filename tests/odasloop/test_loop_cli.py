@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 import pytest
-from acousticdiffusion.odasloop.loop_cli import add_arguments, runtime_args
+from acousticdiffusion.odasloop.array import ENERGY_MU
+from acousticdiffusion.odasloop.loop_cli import add_arguments, runtime_args, trial_settings
 
 
 def parse(*argv: str) -> argparse.Namespace:
@@ -24,3 +25,13 @@ def test_foxglove_and_mcap_reach_the_runtime_command() -> None:
 def test_a_port_out_of_range_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="--foxglove 70000"):
         runtime_args(parse("--foxglove", "70000"))
+
+
+def test_odas_energy_reaches_the_trial_and_a_bad_pair_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert trial_settings(parse(), "runtime", 1, ()).odas_energy_mu == ENERGY_MU
+    got = trial_settings(parse("--odas-energy", "0.2,0.08"), "odas-goal", 1, ())
+    assert got.odas_energy_mu == (0.2, 0.08) and got.controller == "odas-goal" and got.seed == 1
+    for bad in ("0.08,0.2", "0.2", "a,b"):
+        with pytest.raises(SystemExit):
+            parse("--odas-energy", bad)
+        assert "--odas-energy" in capsys.readouterr().err

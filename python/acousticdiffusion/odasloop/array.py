@@ -64,6 +64,10 @@ def array_pose(pose: tuple[float, float, float], base_height_m: float, extrinsic
     return np.array([x + c * tx - s * ty, y + s * tx + c * ty, base_height_m + tz]), yaw + extrinsic.array_yaw
 
 
+ENERGY_MU = (0.3, 0.15)
+"""ODAS's ReSpeaker-profile SST energy model (active, inactive potential energy means)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class OdasProfile:
     """Everything that varies between our profiles; ``text()`` renders the libconfig file."""
@@ -84,6 +88,10 @@ class OdasProfile:
     the array (or at a low elevation far away) is not lost (ODAS's ReSpeaker example cuts at 80 deg)."""
     n_inactive: tuple[int, int, int, int] = (150, 200, 250, 250)
     """Hops a track may stay inactive before it is dropped, per slot (1.2-2 s)."""
+    energy_mu: tuple[float, float] = ENERGY_MU
+    """SST's energy model: the mean SSL potential energy of an active source and of an inactive
+    (noise) potential, both with variance 0.0025. A potential's energy decides how likely it is a
+    source: lower means a quieter (farther) talker gets a track, and more noise does too."""
 
     def __post_init__(self) -> None:
         if self.separation not in ("dgss", "dds", "dmvdr"):
@@ -91,6 +99,9 @@ class OdasProfile:
         a, b = self.spatial_filter_deg
         if not 0.0 < a < b <= 180.0:
             raise ValueError(f"OdasProfile.spatial_filter_deg = {self.spatial_filter_deg!r}: need 0 < a < b <= 180")
+        act, ina = self.energy_mu
+        if not 0.0 < ina < act < 1.0:
+            raise ValueError(f"OdasProfile.energy_mu = {self.energy_mu!r}: need 0 < inactive ({ina}) < active ({act}) < 1")
         for name in ("raw_port", "ssl_port", "sst_port", "separated_port"):
             p = getattr(self, name)
             if not 1 <= p <= 65535:
@@ -140,8 +151,8 @@ ssl: {{
 sst: {{
     mode = "kalman";
     add = "dynamic";
-    active = ( {{ weight = 1.0; mu = 0.3; sigma2 = 0.0025; }} );
-    inactive = ( {{ weight = 1.0; mu = 0.15; sigma2 = 0.0025; }} );
+    active = ( {{ weight = 1.0; mu = {self.energy_mu[0]:g}; sigma2 = 0.0025; }} );
+    inactive = ( {{ weight = 1.0; mu = {self.energy_mu[1]:g}; sigma2 = 0.0025; }} );
     sigmaR2_prob = 0.0025; sigmaR2_active = 0.0225; sigmaR2_target = 0.0025;
     Pfalse = 0.1; Pnew = 0.1; Ptrack = 0.8;
     theta_new = 0.9; N_prob = 5; theta_prob = 0.8;

@@ -18,10 +18,25 @@ import json
 import logging
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from acousticdiffusion import atomic
 
+if TYPE_CHECKING:
+    from acousticdiffusion.odasloop.trial import TrialSettings
+
 log = logging.getLogger(__name__)
+
+
+def energy_pair(text: str) -> tuple[float, float]:
+    """``ACTIVE,INACTIVE`` (two numbers, 0 < inactive < active < 1) for ``--odas-energy``."""
+    try:
+        a, i = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--odas-energy {text!r}: want two numbers ACTIVE,INACTIVE (e.g. 0.3,0.15)") from None
+    if not 0.0 < i < a < 1.0:
+        raise argparse.ArgumentTypeError(f"--odas-energy {text!r}: need 0 < inactive ({i}) < active ({a}) < 1")
+    return a, i
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,6 +61,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "after the other, each its own server)")
     parser.add_argument("--foxglove-host", default="127.0.0.1", help="address the Foxglove server binds (default 127.0.0.1)")
     parser.add_argument("--mcap", action="store_true", help="the runtime records each trial as MCAP: <trial>/run/run.mcap")
+    parser.add_argument("--odas-energy", type=energy_pair, default=None,
+                        metavar="ACTIVE,INACTIVE",
+                        help="SST energy model of our odaslive profile: mean potential energy of an active source "
+                             "and of noise (default: the profile's 0.3,0.15; lower tracks quieter callers, and more noise)")
 
 
 def runtime_args(args: argparse.Namespace) -> tuple[str, ...]:
@@ -68,12 +87,21 @@ def write_table(root: Path) -> Path:
     return atomic.write_text(root / "table6.md", markdown(results))
 
 
+def trial_settings(args: argparse.Namespace, controller: str, seed: int, extra: tuple[str, ...]) -> TrialSettings:
+    """One trial's settings from the command line."""
+    from acousticdiffusion.odasloop.trial import TrialSettings
+
+    return TrialSettings(controller=controller, pace=args.pace, seed=seed, duration_s=args.duration,
+                         policy=args.policy, kill_odas_at_s=args.kill_odas_at, runtime_args=extra,
+                         **({"odas_energy_mu": args.odas_energy} if args.odas_energy else {}))
+
+
 def run(args: argparse.Namespace) -> int:
     from acousticdiffusion.odasloop.odaslive import OdasDied, OdasliveMissing, find_odaslive
     from acousticdiffusion.odasloop.plots import plot_trial
     from acousticdiffusion.odasloop.scene import resolve_scene, shipped_scenes
     from acousticdiffusion.odasloop.score import summary_row
-    from acousticdiffusion.odasloop.trial import TrialSettings, run_trial
+    from acousticdiffusion.odasloop.trial import run_trial
     from acousticdiffusion.tomlconfig import ConfigError
 
     if args.table is not None:
@@ -102,8 +130,7 @@ def run(args: argparse.Namespace) -> int:
                 folder = args.out / scene.name / f"seed{seed}" / ctl
                 if args.skip_done and (folder / "trial.json").is_file():
                     continue
-                settings = TrialSettings(controller=ctl, pace=args.pace, seed=seed, duration_s=args.duration,
-                                         policy=args.policy, kill_odas_at_s=args.kill_odas_at, runtime_args=extra)
+                settings = trial_settings(args, ctl, seed, extra)
                 t0 = time.monotonic()
                 try:
                     res = run_trial(scene, settings, folder, binary)

@@ -38,7 +38,7 @@ import numpy as np
 from acousticdiffusion import atomic
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.odasloop import score
-from acousticdiffusion.odasloop.array import ArrayGeometry, OdasProfile
+from acousticdiffusion.odasloop.array import ENERGY_MU, ArrayGeometry, OdasProfile
 from acousticdiffusion.odasloop.odaslive import OdasDied, OdasProcess, find_odaslive
 from acousticdiffusion.odasloop.render import BLOCK, SAMPLE_RATE, RoomRenderer, source_signal, to_s16le
 from acousticdiffusion.odasloop.robot import OdasGoalController, PathController, ScriptedMotion, Unicycle
@@ -75,6 +75,8 @@ class TrialSettings:
     """More arguments for the runtime's ``acousticdiffusion run`` (e.g. ``--foxglove 8765 --mcap``)."""
     geometry: ArrayGeometry = ArrayGeometry()
     extrinsic: OdasConfig = OdasConfig()
+    odas_energy_mu: tuple[float, float] = ENERGY_MU
+    """SST's energy model of our odaslive profile (``OdasProfile.energy_mu``: active, inactive)."""
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -260,7 +262,8 @@ def run_trial(scene: LoopScene, settings: TrialSettings, out: Path, binary: Path
     elif settings.controller == "none":
         controller = settings.motion
     profile = atomic.write_text(out / "odas.cfg", OdasProfile(feed.port, tee.ports["ssl"], tee.ports["sst"],
-                                                              tee.ports["separated"], geometry=geo).text())
+                                                              tee.ports["separated"], geometry=geo,
+                                                              energy_mu=settings.odas_energy_mu).text())
     pacing = Pacing()
     poses = [(0.0, *robot.pose)]
     clipped = 0
