@@ -42,6 +42,10 @@ V = {
  "rtk0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, silent_keep_s=0.0)),
  "rtt0": lambda: CandidatePlanner(pol, dataclasses.replace(RC, target_weight=0.0)),
  "rtk4": lambda: CandidatePlanner(pol, dataclasses.replace(RC, k=4, target_weight=0.0, silent_keep_s=0.0)),
+ "rtf45": lambda: CandidatePlanner(pol, dataclasses.replace(RC, turn_first_deg=45.0)),
+ "rtf60": lambda: CandidatePlanner(pol, dataclasses.replace(RC, turn_first_deg=60.0)),
+ "rtf90": lambda: CandidatePlanner(pol, dataclasses.replace(RC, turn_first_deg=90.0)),
+ "rtf120": lambda: CandidatePlanner(pol, dataclasses.replace(RC, turn_first_deg=120.0)),
  "k1i": lambda: CandidatePlanner(pol, CandidateConfig(k=1, consistency_weight=0, inpaint_prefix=7, confident_min=9)),
 }
 res = {v: [] for v in variants}

@@ -328,9 +328,28 @@ def test_a_caller_who_falls_silent_is_driven_to_until_silent_keep_s_then_a_stay(
     assert p.plan(blocked, np.random.default_rng(1)).action == "stay"
 
 
+def test_a_caller_far_off_the_heading_is_turned_to_in_place_before_driving() -> None:
+    behind = caller_window(math.radians(150.0), (-2.5, 1.4))
+    p = planner(turn_first_deg=90.0)
+    res = p.plan(behind, np.random.default_rng(0))
+    assert res.action == "rotate" and res.rotate_rad == pytest.approx(math.radians(150.0))
+    assert "150 deg off the heading" in res.reason and res.path.shape == (0, 2)
+    assert p.policy.calls == []  # nothing sampled for a turn
+    turning = p.plan(caller_window(math.radians(100.0), (-0.4, 2.5)), np.random.default_rng(1))
+    assert turning.action == "rotate"  # still more than 90 deg off: the turn goes on
+    ahead = p.plan(caller_window(math.radians(60.0), (1.25, 2.2)), np.random.default_rng(2))
+    assert ahead.action == "path" and end_bearing(ahead.path) == pytest.approx(ANGLES[4], abs=1e-4)
+    # while a path is being driven a bearing swing does not stop the robot to turn
+    assert p.plan(caller_window(math.radians(150.0), (-2.5, 1.4)), np.random.default_rng(3)).action == "path"
+    # off (the default), and without a fresh target, nothing turns first
+    assert planner().plan(behind, np.random.default_rng(0)).action == "path"
+    stale = dataclasses.replace(behind, target=TargetView(7, math.radians(150.0), 5.0))
+    assert planner(turn_first_deg=90.0).plan(stale, np.random.default_rng(0)).action == "path"
+
+
 @pytest.mark.parametrize("key,value", [("target_weight", -1.0), ("target_max_age_s", float("nan")),
                                        ("target_tolerance_deg", -5.0),
-                                       ("silent_keep_s", -0.5)])
+                                       ("silent_keep_s", -0.5), ("turn_first_deg", -1.0), ("turn_first_deg", 200.0)])
 def test_bad_target_and_silence_settings_name_the_key(key: str, value: float) -> None:
     with pytest.raises(ConfigError, match=rf"\[candidates\] `{key}`"):
         CandidateConfig(**{key: value})  # type: ignore[arg-type]

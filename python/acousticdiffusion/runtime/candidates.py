@@ -77,6 +77,9 @@ class CandidateConfig:
     silent_keep_s: float = 8.0
     """When no track attracts any more (the caller fell silent and ODAS ended its track), keep driving the
     previous plan toward the caller for up to this long after it was made, instead of a ``stay`` (0: off)."""
+    turn_first_deg: float = 0.0
+    """When the preferred caller's bearing (fresh as for the target term) is more than this off the robot's
+    heading, turn in place toward it (a ``rotate``) instead of driving a wide arc around (0: off)."""
     warm_start: bool = False
     warm_t: int = 50
     """Warm start: the previous plan is noised to this timestep (of 100) and denoised from there."""
@@ -101,7 +104,9 @@ class CandidateConfig:
         check_numbers("candidates", self, "robot_radius_m", "mass_radius_m", "v_max", "gate_deg")
         check_numbers("candidates", self, "mass_weight", "consistency_weight", "stay_below_m", "confident_min",
                       "min_attraction", "target_weight", "target_tolerance_deg", "target_max_age_s", "silent_keep_s",
-                      strict=False)
+                      "turn_first_deg", strict=False)
+        if self.turn_first_deg > 180.0:
+            raise ConfigError(f"[candidates] `turn_first_deg` = {self.turn_first_deg!r}: must be in [0, 180] (0: off)")
 
     @classmethod
     def from_toml(cls, path: str | Path, section: str = "candidates") -> CandidateConfig:
@@ -188,6 +193,7 @@ class CandidatePlanner:
         self.cfg = cfg
         self.radius = cfg.robot_radius_m if robot_radius_m is None else robot_radius_m
         self._prev: _Previous | None = None
+        self._turning = False  # the last plan was a turn-first rotate
 
     def _rest_of_previous(self, window: WindowInputs) -> F64 | None:
         """The previous plan from the current tick on, in the current robot frame (horizon, 2), padded with
@@ -235,6 +241,15 @@ class CandidatePlanner:
 
     def plan(self, window: WindowInputs, rng: np.random.Generator) -> PlannerResult:
         cfg = self.cfg
+        target = preferred_bearing(window, cfg.target_max_age_s)
+        if (cfg.turn_first_deg > 0 and target is not None and abs(target) > math.radians(cfg.turn_first_deg)
+                and (self._prev is None or self._turning)):
+            self._prev, self._turning = None, True
+            return PlannerResult(np.zeros((0, 2), np.float32), None, 0.0, {"select": 0.0}, action="rotate",
+                                 rotate_rad=float(target),
+                                 reason=f"the caller (track {window.preferred_track}) is {math.degrees(target):.0f} deg "
+                                        f"off the heading: turning in place first")
+        self._turning = False
         timed = TimedBackend(self.policy)
         t0 = time.perf_counter()
         ins = policy_inputs({k: np.asarray(v)[None] for k, v in window.arrays.items()}, self.policy.cfg.occupancy)
@@ -273,7 +288,6 @@ class CandidatePlanner:
         score = cfg.mass_weight * mass_reached(cands[:, -1], belief(window.arrays["bev"]), cfg.mass_radius_m)
         if prev is not None and cfg.consistency_weight > 0:
             score = score - cfg.consistency_weight * np.hypot(*(cands - prev[None]).transpose(2, 0, 1)).mean(axis=1)
-        target = preferred_bearing(window, cfg.target_max_age_s)
         if target is not None and cfg.target_weight > 0:
             excess = np.maximum(bearing_off(cands[:, -1], target) - math.radians(cfg.target_tolerance_deg), 0.0)
             score = score - cfg.target_weight * excess
