@@ -12,7 +12,7 @@ from acousticdiffusion.recognizer.canonicalize import (
 )
 from acousticdiffusion.resampling import resample
 from acousticdiffusion.recognizer.ring_buffer import TrackAudioBuffers
-from acousticdiffusion.recognizer.scheduler import WindowScheduler
+from acousticdiffusion.recognizer.scheduler import WindowScheduler, decision_ends, decisions_due
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -166,3 +166,23 @@ def test_scheduler_emits_trailing_window_every_half_second() -> None:
     assert sch.buffers.track_ids() == []
     with pytest.raises(ValueError, match="hop_s"):
         WindowScheduler(16000, hop_s=0.0)
+
+
+
+def test_an_early_first_decision_comes_after_first_s_then_the_hops_go_on() -> None:
+    sch = WindowScheduler(window_samples=16000, sample_rate=16000, hop_s=0.5, first_s=0.25)
+    hop, got = 128, []
+    for i in range(int(2.0 * 16000 / hop)):
+        for d in sch.feed([5, 0, 0, 0], np.zeros((hop, 4), np.float32)):
+            got.append(d.total)
+    # a decision at the first hop of ODAS audio that holds 0.25 s, then at every multiple of 0.5 s
+    assert got == [32 * hop, 63 * hop, 125 * hop, 188 * hop, 250 * hop]
+    assert got[0] >= 4000 and all(b // 8000 > a // 8000 for a, b in zip(got[1:], got[2:]))
+    assert decision_ends(32000, 8000, 4000) == [4000, 8000, 16000, 24000, 32000]
+    assert decision_ends(32000, 8000, 8000) == [8000, 16000, 24000, 32000]  # first_s = one hop: as before
+    assert decision_ends(3000, 8000, 4000) == []
+    for total in (0, 3999, 4000, 7999, 8000, 20000):
+        assert decisions_due(total, 8000, 4000) == len(decision_ends(total, 8000, 4000))
+    for bad in (0.0, 0.6):
+        with pytest.raises(ValueError, match="first_s"):
+            WindowScheduler(16000, hop_s=0.5, first_s=bad)

@@ -94,3 +94,31 @@ def test_shipped_recognizer_on_the_slice_is_fast_and_right() -> None:
     assert s["latency_callers"] == 1 and s["latency_s"][0] <= 1.0
     assert s["per_class"]["caller_female"]["rate"] == 1.0
     assert s["per_class"]["domestic"]["rate"] >= 0.95
+
+
+def test_an_early_decision_may_open_the_gate_but_never_holds_a_track_neutral(tmp_path: Path, caller: np.ndarray) -> None:
+    rec = load_recognizer(_recent_fraction_head(tmp_path))
+    n = rec.spec.window_samples
+    speech = caller[16000 : 16000 * 4]
+    quiet = np.r_[np.zeros(4000, np.int16), speech]  # a track born a quarter second before its speech
+
+    def decide(tid: int, audio: np.ndarray, ends: list[int], open_only_below: int) -> list[float]:
+        return [rec.process([DueWindow(tid, e / 16000, audio[max(0, e - n) : e], e)], open_only_below=open_only_below)[tid]
+                .speech_logit - rec.threshold_logit for e in ends]
+
+    ends = [4000, 8000, 16000, 24000]
+    early = decide(5, quiet, ends, 8000)
+    assert early[0] < 0  # a quarter second of silence reads as non-speech, and is reported so
+    # ... but it is not remembered: the later decisions are those of a track without the early one
+    np.testing.assert_allclose(early[1:], decide(6, quiet, ends[1:], 8000), atol=1e-6)
+    held = decide(7, quiet, ends, 0)  # the same negative start counted as evidence holds the track back
+    assert held[1] < early[1]
+    # an early decision that reads as speech is kept: it opens the gate a quarter second sooner
+    opened = decide(8, speech, ends, 8000)
+    assert opened[0] > 0 and opened[1] > decide(9, speech, ends[1:], 8000)[0]
+    # ... but makes no distress claim (lowest ATTRACT rank), and its reading stays out of the mean
+    first = rec.process([DueWindow(10, 0.25, speech[:4000], 4000)], open_only_below=8000)[10]
+    assert first.is_speech and first.distress_prob < 1e-6
+    with_early = rec.process([DueWindow(10, 0.5, speech[:8000], 8000)], open_only_below=8000)[10]
+    alone = rec.process([DueWindow(11, 0.5, speech[:8000], 8000)], open_only_below=8000)[11]
+    assert with_early.distress_prob == pytest.approx(alone.distress_prob, abs=1e-9)

@@ -280,12 +280,25 @@ def test_robot_toml_is_the_documented_default() -> None:
     ("[publish]\nport = 70000\n", "port"),
     ("[odometri]\nport = 1\n", "unknown table"),
     ("[runtime]\npolicy_thread = 2\n", "policy_thread"),
+    ("[runtime]\nrecognizer_first_s = 0.75\n", "`recognizer_first_s` = 0.75: must be at most `recognizer_hop_s`"),
+    ("[runtime]\nrecognizer_first_s = -0.25\n", "recognizer_first_s"),
 ])
 def test_bad_runtime_config_names_the_field(tmp_path: Path, text: str, match: str) -> None:
     p = tmp_path / "robot.toml"
     p.write_text(text)
     with pytest.raises(ConfigError, match=match):
         RuntimeConfig.from_toml(p)
+
+
+def test_the_recognizer_stage_schedules_the_configured_first_decision() -> None:
+    from acousticdiffusion.runtime.build import load_stage
+
+    assert load_stage(RuntimeConfig()).scheduler.first_samples == 8000  # 0: one hop, as the later ones
+    cfg = RuntimeConfig(runtime=dataclasses.replace(LoopConfig(), recognizer_first_s=0.25))
+    stage = load_stage(cfg)
+    assert (stage.scheduler.first_samples, stage.scheduler.hop_samples) == (4000, 8000)
+    stage.reset()  # an ODAS restart keeps the schedule
+    assert stage.scheduler.first_samples == 4000
 
 
 def test_odometry_lines_are_checked_field_by_field() -> None:

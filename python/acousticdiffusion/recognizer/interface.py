@@ -20,6 +20,8 @@ from acousticdiffusion.recognizer.scheduler import DueWindow
 from acousticdiffusion.recognizer.track_speech import TrackSpeechHead, TrackSpeechSpec, TrackVad, clip_track_features
 
 CHECKPOINT_ENV = "AD_RECOGNIZER_CHECKPOINT"
+YOUNG_DISTRESS_LOGIT = -20.0
+"""The distress logit reported for an early decision (distress probability ~0: unknown, lowest rank)."""
 FORGET_S = 5.0
 """A track without a due window for this long (stream time) has left SST: its state is dropped."""
 
@@ -145,18 +147,32 @@ class Recognizer:
         evidence = {tid: (r.speech_logit, r.distress_prob) for tid, r in recognitions.items()}
         return assign_roles(evidence, self.checkpoint.thresholds.speech, self.checkpoint.beta)
 
-    def process(self, due: Sequence[DueWindow], sample_rate: int = 16000) -> dict[int, WindowRecognition]:
+    def process(self, due: Sequence[DueWindow], sample_rate: int = 16000,
+                open_only_below: int = 0) -> dict[int, WindowRecognition]:
         """Recognize the scheduler's due windows as one batch: track id -> recognition.
 
         With a track speech head the speech logit is the fast decision: Silero streamed over each
         track's audio since its birth (what is new in each due window), the head on its statistics
         and the window's latent, accumulated over the track's decisions (``evidence.py``); the
-        10.24 s window still gives the latent and distress."""
+        10.24 s window still gives the latent and distress.
+
+        ``open_only_below`` (samples): a track's first decision from less audio than this (the
+        scheduler's early decision) may open the gate but never closes it: when it reads as
+        non-speech it is reported as it is but kept out of the track's evidence, so a quarter second
+        of a caller's audio cannot hold the track NEUTRAL for the rest of its life. It makes no
+        distress claim either (``YOUNG_DISTRESS_LOGIT``: a speaker of unknown distress, ranked at the
+        lowest ATTRACT preference, kept out of the track's distress mean)."""
         if not due:
             return {}
         wins = [self.canonicalize(d.audio, sample_rate) for d in due]
-        if self.track is None:
-            return {d.track_id: r for d, r in zip(due, self.recognize(wins))}
+        young = [(d.total if d.total is not None else d.audio.shape[0]) < open_only_below for d in due]
+        if self.track is None:  # the window head keeps no evidence: an early decision only loses its distress
+            recs = self.recognize(wins)
+            if any(young):
+                dl = np.array([YOUNG_DISTRESS_LOGIT if y else r.distress_logit for r, y in zip(recs, young)])
+                recs = self._recognitions(np.array([r.speech_logit for r in recs]), dl,
+                                          np.stack([r.latent for r in recs]))
+            return {d.track_id: r for d, r in zip(due, recs)}
         n = self.spec.window_samples
         for i, w in enumerate(wins):
             if w.samples.shape != (n,):
@@ -184,8 +200,15 @@ class Recognizer:
         self._distress.forget(self._tracks.track_ids)
         feats = np.stack([self._tracks.features(d.track_id) for d in due])
         margin = head.logits(feats, out.latent) - head.threshold_logit
-        acc = np.array([self._evidence.update(d.track_id, float(m)) for d, m in zip(due, margin)])
-        dis = np.array([self._distress.update(d.track_id, float(x)) for d, x in zip(due, out.distress_logit)])
+        acc, dis = np.zeros(len(due)), np.zeros(len(due))
+        for i, (d, m, x, y) in enumerate(zip(due, margin, out.distress_logit, young)):
+            if y and m < 0.0 and self._evidence.get(d.track_id) is None:
+                acc[i] = float(m)  # an early "not yet speech": reported, not remembered
+            else:
+                acc[i] = self._evidence.update(d.track_id, float(m))
+            # less than a hop of audio makes no distress claim: a speaker of unknown distress ranks at
+            # the lowest ATTRACT preference (beta), and the reading stays out of the track's mean
+            dis[i] = YOUNG_DISTRESS_LOGIT if y else self._distress.update(d.track_id, float(x))
         recs = self._recognitions(acc + self.threshold_logit, dis, out.latent)
         return {d.track_id: r for d, r in zip(due, recs)}
 

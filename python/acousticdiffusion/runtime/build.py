@@ -23,7 +23,7 @@ def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
     rc = RecognizerConfig(checkpoint=str(resolve_model(cfg.runtime.recognizer, "[runtime] recognizer")) if cfg.runtime.recognizer else None,
                           threads=cfg.runtime.recognizer_threads, hop_s=cfg.runtime.recognizer_hop_s)
     rec, _ = rc.build()
-    return RecognitionStage(rec, cfg.runtime.recognizer_hop_s)
+    return RecognitionStage(rec, cfg.runtime.recognizer_hop_s, cfg.runtime.recognizer_first_s or None)
 
 
 def load_policy_planner(cfg: RuntimeConfig, recognizer_backend: str) -> Planner:

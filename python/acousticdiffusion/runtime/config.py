@@ -89,6 +89,10 @@ class LoopConfig:
     min_replan_s: float = 0.3
     recognizer_hop_s: float = 0.5
     """Each active track is recognized every this many seconds of its audio, off the tick thread."""
+    recognizer_first_s: float = 0.0
+    """A track's first recognition after this much of its audio (0: after ``recognizer_hop_s``, as the
+    later ones). Earlier than a hop it can only open the gate: read as non-speech it is reported but
+    left out of the track's speech evidence (docs/recognizer.md)."""
     align: bool = True
     """Post-sampling heading alignment onto the nearest eligible ODAS bearing."""
     inherit_within_deg: float = 20.0
@@ -106,7 +110,10 @@ class LoopConfig:
     status_every_s: float = 5.0
 
     def __post_init__(self) -> None:
-        check_numbers("runtime", self, "inherit_within_deg", "inherit_for_s", strict=False)
+        check_numbers("runtime", self, "inherit_within_deg", "inherit_for_s", "recognizer_first_s", strict=False)
+        if self.recognizer_first_s > self.recognizer_hop_s:
+            raise ConfigError(f"[runtime] `recognizer_first_s` = {self.recognizer_first_s!r}: must be at most "
+                              f"`recognizer_hop_s` ({self.recognizer_hop_s}); 0 means one hop")
         check_numbers("runtime", self, "policy_threads", "recognizer_threads", "replan_period_s", "min_replan_s",
                   "recognizer_hop_s", "odom_stale_s", "odas_stale_s", "status_every_s")
         try:

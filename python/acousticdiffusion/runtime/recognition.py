@@ -1,7 +1,8 @@
 """The recognizer stage: separated audio in, per-track recognitions out, inline or on a worker thread.
 
 ``RecognitionStage`` owns the window scheduler (a trailing 10.24 s window per active track every
-``hop_s`` of its audio) and the recognizer; ``recognize`` turns due windows into ``RecognitionObs``
+``hop_s`` of its audio, the first after ``first_s``; a first decision before one hop can open the gate,
+never close it) and the recognizer; ``recognize`` turns due windows into ``RecognitionObs``
 stamped with the ODAS time of the hop that completed them. ``RecognitionWorker`` runs ``recognize``
 on its own thread so the 10 Hz tick never waits for it; the service drains its results each loop.
 """
@@ -25,17 +26,18 @@ log = logging.getLogger(__name__)
 
 
 class RecognitionStage:
-    def __init__(self, recognizer: Recognizer, hop_s: float = 0.5) -> None:
+    def __init__(self, recognizer: Recognizer, hop_s: float = 0.5, first_s: float | None = None) -> None:
         self.recognizer = recognizer
         self.hop_s = hop_s
+        self.first_s = hop_s if first_s is None else first_s
         spec = recognizer.spec
-        self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, hop_s)
+        self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, hop_s, self.first_s)
         self.sample_rate = spec.sample_rate
 
     def reset(self) -> None:
         """Forget every track's audio and speech evidence (ODAS restarted: its track ids start again)."""
         spec = self.recognizer.spec
-        self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, self.hop_s)
+        self.scheduler = WindowScheduler(spec.window_samples, spec.sample_rate, self.hop_s, self.first_s)
         self.recognizer.reset_tracks()
 
     @property
@@ -53,7 +55,7 @@ class RecognitionStage:
     def recognize(self, due: list[DueWindow], t: float) -> list[RecognitionObs]:
         if not due:
             return []
-        recs = self.recognizer.process(due, self.sample_rate)
+        recs = self.recognizer.process(due, self.sample_rate, open_only_below=self.scheduler.hop_samples)
         return [RecognitionObs(t, tid, r.speech_logit, r.distress_prob, r.latent) for tid, r in sorted(recs.items())]
 
 

@@ -23,7 +23,7 @@ from acousticdiffusion.recognizer.backends.embedded.features import LATENT_DIM
 from acousticdiffusion.recognizer.canonicalize import WindowSpec, canonicalize, to_float_audio
 from acousticdiffusion.recognizer.fit.corpus_tracks import HOP, CorpusTrack
 from acousticdiffusion.recognizer.interface import Recognizer
-from acousticdiffusion.recognizer.scheduler import DueWindow
+from acousticdiffusion.recognizer.scheduler import DueWindow, decision_ends
 from acousticdiffusion.recognizer.track_speech import TRACK_FEATURES, TrackSpeechSpec, TrackVad
 
 
@@ -39,41 +39,44 @@ class TrackDecisions:
         return self.margin >= 0.0
 
 
-def _decision_ends(track: CorpusTrack, hop_s: float) -> list[int]:
+def _decision_ends(track: CorpusTrack, hop_s: float, first_s: float | None = None) -> list[int]:
     step = int(round(hop_s * 16000))
-    return list(range(step, track.audio.size + 1, step))
+    first = step if first_s is None else max(1, int(round(first_s * 16000)))
+    return decision_ends(track.audio.size, step, first)
 
 
-def _lockstep(tracks: Sequence[CorpusTrack], hop_s: float) -> list[list[tuple[int, int]]]:
+def _lockstep(tracks: Sequence[CorpusTrack], hop_s: float, first_s: float | None = None) -> list[list[tuple[int, int]]]:
     """Decision steps of all tracks side by side: step k lists (track index, end sample) of every
     track that has a k-th decision (each track its own stream, all batched together)."""
-    ends = [_decision_ends(tr, hop_s) for tr in tracks]
+    ends = [_decision_ends(tr, hop_s, first_s) for tr in tracks]
     steps = max((len(e) for e in ends), default=0)
     return [[(i, e[k]) for i, e in enumerate(ends) if k < len(e)] for k in range(steps)]
 
 
 def replay_decisions(rec: Recognizer, tracks: Sequence[CorpusTrack], hop_s: float = 0.5,
-                     batch: int = 32) -> list[TrackDecisions]:
+                     batch: int = 32, first_s: float | None = None) -> list[TrackDecisions]:
     """Every track through ``Recognizer.process`` as the runtime calls it: a due window (the
-    trailing canonical window, its total sample count) every ``hop_s`` of the track's audio. Tracks
+    trailing canonical window, its total sample count) every ``hop_s`` of the track's audio, the
+    first after ``first_s`` (None: one hop; earlier, it may only open the gate). Tracks
     get distinct ids and run in lock-step batches; the margin is the emitted speech logit minus the
     threshold logit (with a track head: the accumulated fast decision)."""
     n = rec.spec.window_samples
     rec.reset_tracks()
     margin: list[list[float]] = [[] for _ in tracks]
     dist: list[list[float]] = [[] for _ in tracks]
-    for k, step in enumerate(_lockstep(tracks, hop_s)):
+    hop_samples = int(round(hop_s * 16000))
+    for k, step in enumerate(_lockstep(tracks, hop_s, first_s)):
         for s in range(0, len(step), batch):
             # one time base for all tracks (the decision index): tracks of different scenes side by side
             due = [DueWindow(i + 1, (k + 1) * hop_s, tracks[i].audio[max(0, e - n) : e], e)
                    for i, e in step[s : s + batch]]
-            got = rec.process(due)
+            got = rec.process(due, open_only_below=hop_samples)
             for d in due:
                 margin[d.track_id - 1].append(got[d.track_id].speech_logit - rec.threshold_logit)
                 dist[d.track_id - 1].append(got[d.track_id].distress_prob)
     out = []
     for i, tr in enumerate(tracks):
-        t = np.array([tr.hop_t[e // HOP - 1] for e in _decision_ends(tr, hop_s)])
+        t = np.array([tr.hop_t[e // HOP - 1] for e in _decision_ends(tr, hop_s, first_s)])
         out.append(TrackDecisions(tr, t, np.asarray(margin[i]), distress=np.asarray(dist[i])))
     return out
 

@@ -32,7 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", type=Path, help="recognizer checkpoint (default: the shipped one)")
     parser.add_argument("--baseline", type=Path, help="a second checkpoint to compare (e.g. today's gate)")
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--hop-s", type=float, default=0.5)
+    parser.add_argument("--hop-s", type=float, default=0.5, help="seconds of a track's audio between decisions")
+    parser.add_argument("--first-s", type=float, default=None,
+                        help="a track's first decision after this much audio (default one hop; earlier, it may "
+                             "only open the gate: the runtime's [runtime] recognizer_first_s)")
 
 
 def distress_score(decisions: Sequence[Any], threshold: float) -> dict[str, Any]:
@@ -108,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     results: dict[str, dict[str, Any]] = {}
     for name, ck in cks.items():
         rec = load_recognizer(ck)
-        dec = replay_decisions(rec, tracks, args.hop_s)
+        dec = replay_decisions(rec, tracks, args.hop_s, first_s=args.first_s)
         results[name] = {"checkpoint": str(ck), "tracks": len(tracks), "score": score(dec),
                          "distress": distress_score(dec, rec.checkpoint.thresholds.distress)}
         atomic.write_json(args.out / f"{name.split(' ')[0]}.json", results[name])
