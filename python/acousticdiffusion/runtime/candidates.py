@@ -15,7 +15,9 @@ bearing where ODAS last accepted it, ``WindowInputs.target``). Then:
   attracts: the rest of the last plan while it is at most ``silent_keep_s`` old (a caller who fell
   silent is still there), else an explicit ``stay``, instead of a few centimetres pointing anywhere;
 * the belief is confident (ATTRACT confidence >= ``confident_min``): the path is re-timed so it is
-  driven at ``v_max`` (its shape unchanged; it ends earlier and the robot waits at its end).
+  driven at ``v_max`` (its shape unchanged; it ends earlier and the robot waits at its end);
+* opt-in ``turn_first_deg``: with no path being driven, a caller more than that off the heading gets a
+  ``rotate`` toward its bearing before anything is sampled.
 
 Optional, measured in docs/results.md: ``warm_start`` (SDEdit from the shifted previous plan) and
 ``inpaint_prefix`` (the first waypoints, what the robot drives until the next plan, are fixed to the
