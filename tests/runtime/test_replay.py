@@ -79,6 +79,22 @@ def test_the_recognized_caller_is_the_target_even_where_the_belief_peaks_on_the_
 
 
 @needs_captures
+def test_an_early_first_recognition_turns_the_robot_to_the_caller_sooner() -> None:
+    """caller_vs_phone with ``embedded-odas``: the caller's young track reads as non-speech at its first
+    0.5 s decision; an early decision after 0.25 s, which may only open the gate, opens it."""
+    import dataclasses
+
+    base = RuntimeConfig()
+    odas_rec = dataclasses.replace(base, runtime=dataclasses.replace(base.runtime, recognizer="recognizer/embedded-odas"))
+    early = dataclasses.replace(odas_rec, runtime=dataclasses.replace(odas_rec.runtime, recognizer_first_s=0.25))
+    rates = []
+    for cfg in (odas_rec, early):
+        plans, truth = replay("caller_vs_phone", cfg=cfg)
+        rates.append(float(np.mean(tick_errors(plans, truth) <= 30.0)))
+    assert rates[1] >= 0.95 and rates[1] > rates[0], rates  # measured 0.90 -> 1.00
+
+
+@needs_captures
 def test_replay_follows_a_caller_while_the_robot_turns() -> None:
     plans, truth = replay("rotating_caller", turning_odometry())
     err = tick_errors(plans, truth)
