@@ -162,15 +162,19 @@ def test_profile_is_our_socket_dgss_profile_with_the_given_ports() -> None:
 
 
 def test_profile_writes_the_sst_energy_model_it_is_given_and_refuses_a_reversed_one() -> None:
+    from acousticdiffusion.odasloop.trial import TrialSettings
+
     sst = lambda p: p.text().split("sst: {")[1].split("sss: {")[0]  # noqa: E731
     default = sst(OdasProfile(1, 2, 3, 4))
     assert "active = ( { weight = 1.0; mu = 0.3; sigma2 = 0.0025; } );" in default
     assert "inactive = ( { weight = 1.0; mu = 0.15; sigma2 = 0.0025; } );" in default
     low = sst(OdasProfile(1, 2, 3, 4, energy_mu=(0.2, 0.08)))
     assert "active = ( { weight = 1.0; mu = 0.2; sigma2" in low and "inactive = ( { weight = 1.0; mu = 0.08; sigma2" in low
-    for bad in ((0.15, 0.3), (0.3, 0.0), (1.2, 0.1)):
+    for bad in ((0.15, 0.3), (0.3, 0.0), (1.2, 0.1), (0.3,)):
         with pytest.raises(ValueError, match="energy_mu"):
-            OdasProfile(1, 2, 3, 4, energy_mu=bad)
+            OdasProfile(1, 2, 3, 4, energy_mu=bad)  # type: ignore[arg-type]
+        with pytest.raises(ValueError, match="odas_energy_mu"):  # refused before a trial starts anything
+            TrialSettings(odas_energy_mu=bad)  # type: ignore[arg-type]
 
 
 # ---- renderer ---------------------------------------------------------------------------------------

@@ -68,6 +68,17 @@ ENERGY_MU = (0.3, 0.15)
 """ODAS's ReSpeaker-profile SST energy model (active, inactive potential energy means)."""
 
 
+def check_energy_mu(mu: tuple[float, float], name: str = "OdasProfile.energy_mu") -> tuple[float, float]:
+    """``mu`` as (active, inactive) floats if ``0 < inactive < active < 1``, else a ValueError naming ``name``."""
+    try:
+        act, ina = (float(v) for v in mu)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {mu!r}: want two numbers (active, inactive)") from None
+    if not 0.0 < ina < act < 1.0:
+        raise ValueError(f"{name} = {mu!r}: need 0 < inactive ({ina}) < active ({act}) < 1")
+    return act, ina
+
+
 @dataclasses.dataclass(frozen=True)
 class OdasProfile:
     """Everything that varies between our profiles; ``text()`` renders the libconfig file."""
@@ -99,9 +110,7 @@ class OdasProfile:
         a, b = self.spatial_filter_deg
         if not 0.0 < a < b <= 180.0:
             raise ValueError(f"OdasProfile.spatial_filter_deg = {self.spatial_filter_deg!r}: need 0 < a < b <= 180")
-        act, ina = self.energy_mu
-        if not 0.0 < ina < act < 1.0:
-            raise ValueError(f"OdasProfile.energy_mu = {self.energy_mu!r}: need 0 < inactive ({ina}) < active ({act}) < 1")
+        check_energy_mu(self.energy_mu)
         for name in ("raw_port", "ssl_port", "sst_port", "separated_port"):
             p = getattr(self, name)
             if not 1 <= p <= 65535:

@@ -29,14 +29,13 @@ log = logging.getLogger(__name__)
 
 
 def energy_pair(text: str) -> tuple[float, float]:
-    """``ACTIVE,INACTIVE`` (two numbers, 0 < inactive < active < 1) for ``--odas-energy``."""
+    """``ACTIVE,INACTIVE`` for ``--odas-energy``, checked as the profile checks it."""
+    from acousticdiffusion.odasloop.array import check_energy_mu
+
     try:
-        a, i = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--odas-energy {text!r}: want two numbers ACTIVE,INACTIVE (e.g. 0.3,0.15)") from None
-    if not 0.0 < i < a < 1.0:
-        raise argparse.ArgumentTypeError(f"--odas-energy {text!r}: need 0 < inactive ({i}) < active ({a}) < 1")
-    return a, i
+        return check_energy_mu(tuple(text.split(",")), "--odas-energy")  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (e.g. 0.3,0.15)") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

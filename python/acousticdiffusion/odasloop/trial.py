@@ -38,7 +38,7 @@ import numpy as np
 from acousticdiffusion import atomic
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.odasloop import score
-from acousticdiffusion.odasloop.array import ENERGY_MU, ArrayGeometry, OdasProfile
+from acousticdiffusion.odasloop.array import ENERGY_MU, ArrayGeometry, OdasProfile, check_energy_mu
 from acousticdiffusion.odasloop.odaslive import OdasDied, OdasProcess, find_odaslive
 from acousticdiffusion.odasloop.render import BLOCK, SAMPLE_RATE, RoomRenderer, source_signal, to_s16le
 from acousticdiffusion.odasloop.robot import OdasGoalController, PathController, ScriptedMotion, Unicycle
@@ -85,6 +85,7 @@ class TrialSettings:
             raise ValueError(f"pace = {self.pace!r}: must be one of {PACES}")
         if self.duration_s < 0 or self.kill_odas_at_s < 0 or self.max_restarts < 0:
             raise ValueError("duration_s, kill_odas_at_s and max_restarts must be >= 0")
+        check_energy_mu(self.odas_energy_mu, "odas_energy_mu")  # before a trial starts anything
 
 
 def runtime_policy(policy: str | None) -> str:
