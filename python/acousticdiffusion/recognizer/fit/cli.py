@@ -22,8 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ravdess", type=Path, help="RAVDESS root (fearful = distress)")
     parser.add_argument("--librispeech", type=Path, help="LibriSpeech root (calm speech)")
     parser.add_argument("--esc50", type=Path, help="ESC-50 root (non-speech)")
-    parser.add_argument("--corpus", type=Path, help="real-ODAS corpus (docs/corpus.md): also fit on its fit split's "
-                        "separated tracks, with the fast per-track speech head (embedded only)")
+    parser.add_argument("--corpus", type=Path, action="append",
+                        help="real-ODAS corpus (docs/corpus.md; repeatable): also fit on the fit split's "
+                        "separated tracks of each, with the fast per-track speech head (embedded only)")
     parser.add_argument("--distress-from-corpus", action="store_true",
                         help="with --corpus: also fit the distress probe on the corpus's callers vs calm speakers")
     parser.add_argument("--limit", type=int, help="at most this many files per corpus")

@@ -1,4 +1,6 @@
-"""Fit the embedded recognizer on the synthesized set together with the real-ODAS corpus's fit split.
+"""Fit the embedded recognizer on the synthesized set together with the fit split of one or more
+real-ODAS corpora (docs/corpus.md; e.g. the committed ``data/odas_corpus`` and a larger one recorded
+with ``odas-corpus --seed 2``).
 
 * The latent standardization comes from the synthesized speech clips only, as before, so the 128-d
   latent the shipped policies read does not move.
@@ -96,7 +98,8 @@ def _synth_track_inputs(fz: EmbeddedFeaturizer, clips: Sequence[Clip], spec: Win
     return np.concatenate(vads), np.concatenate(lats), np.concatenate(ys)
 
 
-def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec | None = None, beta: float = 0.6,
+def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path | Sequence[str | Path], spec: WindowSpec | None = None,
+                    beta: float = 0.6,
                     cfg: CorpusFitConfig | None = None, progress: bool = False,
                     provenance: dict | None = None) -> RecognizerCheckpoint:
     cfg = cfg or CorpusFitConfig()
@@ -109,10 +112,18 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec 
     mean = feats.latent_raw[is_sp].astype(np.float64).mean(axis=0)
     std = np.maximum(feats.latent_raw[is_sp].astype(np.float64).std(axis=0), 1e-3)
 
-    tracks = corpus_tracks(corpus, "fit")
-    if not tracks:
-        raise ValueError(f"corpus {corpus}: no labelled tracks in the fit split")
-    log.info("corpus %s: %d fit tracks", corpus, len(tracks))
+    roots = [Path(corpus)] if isinstance(corpus, (str, Path)) else [Path(c) for c in corpus]
+    if not roots:
+        raise ValueError("fit_with_corpus: no corpus given")
+    tracks = []
+    for root in roots:
+        if not (root / "manifest.json").is_file():
+            raise ValueError(f"corpus {root}: no manifest.json (record one with `acousticdiffusion odas-corpus --out {root}`)")
+        found = corpus_tracks(root, "fit")
+        if not found:
+            raise ValueError(f"corpus {root}: no labelled tracks in the fit split")
+        log.info("corpus %s: %d fit tracks", root, len(found))
+        tracks += found
     di = [d for d in decision_inputs(fz, tracks, spec, track_spec, cfg.hop_s, cfg.batch) if d.vad.shape[0]]
     c_vad = np.concatenate([d.vad for d in di])
     c_lat = np.concatenate([d.latent_raw for d in di]).astype(np.float64)
@@ -144,7 +155,7 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path, spec: WindowSpec 
 
     report = {
         "n_clips": len(clips), "n_speech": int(is_sp.sum()),
-        "corpus": str(corpus), "corpus_fit_tracks": len(di), "corpus_fit_decisions": int(c_y.size),
+        "corpus": [str(r) for r in roots], "corpus_fit_tracks": len(di), "corpus_fit_decisions": int(c_y.size),
         "corpus_fit_speech_decisions": int(c_y.sum()),
         "fit_speech_accuracy": acc_w, "window_threshold_before_shift": thr_w,
         "fit_track_speech_accuracy": acc_t, "track_threshold_before_shift": thr_t,
