@@ -353,3 +353,62 @@ def test_a_caller_far_off_the_heading_is_turned_to_in_place_before_driving() -> 
 def test_bad_target_and_silence_settings_name_the_key(key: str, value: float) -> None:
     with pytest.raises(ConfigError, match=rf"\[candidates\] `{key}`"):
         CandidateConfig(**{key: value})  # type: ignore[arg-type]
+
+
+def _driving_60deg(**kw: object) -> tuple[CandidatePlanner, np.ndarray, tuple[float, float, float]]:
+    """A planner that chose the 60 deg line at t = 0, the robot 0.5 m along it at t = 0.7 (facing +x)."""
+    p = planner(keep_previous=True, **kw)
+    end = (2.5 * math.cos(ANGLES[4]), 2.5 * math.sin(ANGLES[4]))
+    first = p.plan(window(t=0.0, peak=end), np.random.default_rng(0))
+    assert math.atan2(first.path[-1, 1], first.path[-1, 0]) == pytest.approx(ANGLES[4], abs=1e-4)
+    pose = (0.5 * math.cos(ANGLES[4]), 0.5 * math.sin(ANGLES[4]), 0.0)
+    return p, first.path.astype(np.float64), pose
+
+
+def test_keep_previous_drives_on_the_same_path_from_the_point_nearest_the_robot() -> None:
+    p, first, pose = _driving_60deg()
+    end = first[-1]
+    peak = (end[0] - pose[0], end[1] - pose[1])  # the belief still where the path ends (robot frame, yaw 0)
+    res = p.plan(window(t=0.7, pose=pose, peak=peak), np.random.default_rng(1))
+    assert res.action == "path" and "kept the path" in res.reason
+    odom = res.path.astype(np.float64) + np.array(pose[:2])
+    assert np.allclose(odom[-1], end, atol=1e-4)  # the same end point
+    assert float(np.hypot(*(odom[0] - np.array(pose[:2])))) < 0.1  # starts where the robot is, not at the plan's clock
+    assert p._prev is not None and p._prev.t == pytest.approx(0.7)  # it is the plan being driven now
+    # the same planner without the option draws a fresh line from the new pose instead
+    q, _, _ = _driving_60deg()
+    q.cfg = dataclasses.replace(q.cfg, keep_previous=False)
+    fresh = q.plan(window(t=0.7, pose=pose, peak=peak), np.random.default_rng(1))
+    assert "kept" not in fresh.reason and not np.allclose(fresh.path[-1] + np.array(pose[:2]), end, atol=0.05)
+
+
+def test_a_draw_reaching_more_belief_or_a_wall_replaces_the_kept_path() -> None:
+    p, first, pose = _driving_60deg()
+    other = (2.5 * math.cos(ANGLES[0]), 2.5 * math.sin(ANGLES[0]))  # the belief moved to the -60 deg line's end
+    res = p.plan(window(t=0.7, pose=pose, peak=other), np.random.default_rng(1))
+    assert "kept" not in res.reason
+    assert math.atan2(res.path[-1, 1], res.path[-1, 0]) == pytest.approx(ANGLES[0], abs=1e-4)
+    q, first, pose = _driving_60deg()
+    end = first[-1]
+    wall_x = float(first[60, 0])  # a wall across the rest of the 60 deg path
+    grid = wall(wall_x, float(first[60, 1]) - 0.3, float(first[60, 1]) + 0.3)
+    res = q.plan(window(t=0.7, pose=pose, peak=(end[0] - pose[0], end[1] - pose[1]), grid=grid),
+                 np.random.default_rng(1))
+    assert "kept" not in res.reason and res.action == "path"
+
+
+def test_a_robot_off_the_driven_path_gets_no_kept_candidate() -> None:
+    p, first, _ = _driving_60deg()
+    off = (0.5 * math.cos(ANGLES[4]) + 0.3, 0.5 * math.sin(ANGLES[4]) - 0.2, 0.0)  # 0.35 m off the line
+    assert p._rest_from_here(window(t=0.7, pose=off)) is None
+    on = (0.5 * math.cos(ANGLES[4]), 0.5 * math.sin(ANGLES[4]), 0.0)
+    rest = p._rest_from_here(window(t=0.7, pose=on))
+    assert rest is not None and rest.shape == first.shape and np.allclose(rest[-1] + on[:2], first[-1], atol=1e-5)
+
+
+def test_a_robot_held_up_behind_the_plans_clock_gets_no_kept_candidate() -> None:
+    p, first, pose = _driving_60deg()
+    assert p._rest_from_here(window(t=0.7, pose=pose)) is not None  # 0.5 m along at 0.7 s: keeping up
+    start = (float(first[0, 0]), float(first[0, 1]), 0.0)
+    assert p._rest_from_here(window(t=0.3, pose=start)) is not None  # 0.3 s behind: within the lag allowed
+    assert p._rest_from_here(window(t=3.0, pose=start)) is None  # still at the start 3 s on: held up

@@ -85,7 +85,8 @@ def test_an_early_first_recognition_turns_the_robot_to_the_caller_sooner() -> No
     import dataclasses
 
     base = RuntimeConfig()
-    odas_rec = dataclasses.replace(base, runtime=dataclasses.replace(base.runtime, recognizer="recognizer/embedded-odas"))
+    odas_rec = dataclasses.replace(base, runtime=dataclasses.replace(base.runtime, recognizer="recognizer/embedded-odas",
+                                                                     recognizer_first_s=0.0))
     early = dataclasses.replace(odas_rec, runtime=dataclasses.replace(odas_rec.runtime, recognizer_first_s=0.25))
     rates = []
     for cfg in (odas_rec, early):

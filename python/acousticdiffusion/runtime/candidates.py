@@ -64,7 +64,7 @@ class CandidateConfig:
     mass_radius_m: float = 1.0
     """Belief mass reached: the ATTRACT belief within this distance of the candidate's end point."""
     mass_weight: float = 1.0
-    consistency_weight: float = 0.5
+    consistency_weight: float = 0.25
     """Score penalty per metre of mean distance from the path being driven."""
     target_weight: float = 2.0
     """Score penalty per radian by which a candidate's end-point bearing is more than ``target_tolerance_deg``
@@ -90,6 +90,10 @@ class CandidateConfig:
     carry_noise: bool = False
     """Candidate 0 of each plan starts from the noise of the previous plan's chosen candidate (same
     target); the others draw fresh noise. Works with every sampler (the one-step student included)."""
+    keep_previous: bool = True
+    """The rest of the path being driven (same target, still moving, collision-free) joins the K drawn
+    candidates and is scored like them (its consistency penalty is 0): a fresh draw replaces it only
+    when it reaches more belief by more than the consistency term."""
     stay_below_m: float = 0.1
     """A chosen path whose farthest point is closer than this is an explicit ``stay``."""
     confident_min: float = 0.35
@@ -211,6 +215,24 @@ class CandidatePlanner:
         rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
         return to_robot(window.pose, rest)
 
+    def _rest_from_here(self, window: WindowInputs, tolerance_m: float = 0.15, max_lag_s: float = 0.5) -> F64 | None:
+        """The previous plan from its point nearest the robot on (the follower may lag the plan's clock a
+        little), in the current robot frame (horizon, 2), padded with its end point; None when there is
+        none, the robot is more than ``tolerance_m`` off it, or it lags the plan's clock by more than
+        ``max_lag_s`` (held up: an obstacle the grid does not show, a wheel stuck)."""
+        p = self._prev
+        if p is None:
+            return None
+        d = np.hypot(p.path_odom[:, 0] - window.pose[0], p.path_odom[:, 1] - window.pose[1])
+        j = int(np.argmin(d))
+        clock = int(round((window.t - p.t) / L.TICK_S))
+        if d[j] > tolerance_m or j < min(clock, p.path_odom.shape[0] - 1) - int(round(max_lag_s / L.TICK_S)):
+            return None
+        n = p.path_odom.shape[0]
+        rest = p.path_odom[j:]
+        rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
+        return to_robot(window.pose, rest)
+
     def _previous_here(self, window: WindowInputs) -> F64 | None:
         """The rest of the previous plan while the preferred track is the one it was planned for."""
         if self._prev is None or self._prev.target != window.preferred_track:
@@ -274,6 +296,12 @@ class CandidatePlanner:
             for i in range(cfg.k):
                 a, angles[i] = align_heading(cands[i], bearings, post, cfg.min_attraction, math.radians(cfg.gate_deg))
                 cands[i] = a
+        kept_i = -1  # index of the rest of the driven path among the candidates, -1: none
+        rest = self._rest_from_here(window) if (cfg.keep_previous and prev is not None) else None
+        if rest is not None and float(np.hypot(rest[:, 0], rest[:, 1]).max()) >= cfg.stay_below_m:
+            kept_i = cands.shape[0]
+            cands = np.concatenate([cands, rest[None]])
+            angles = np.append(angles, 0.0)
         free = self._collision_free(window, cands)
         readout = np.asarray(window.arrays["readout"], dtype=np.float64)[ATTRACT]
         t2 = time.perf_counter()
@@ -309,6 +337,12 @@ class CandidatePlanner:
             self._prev = None
             return PlannerResult(np.zeros((0, 2), np.float32), src, 0.0, stages, action="stay",
                                  reason=f"stay: no caller (the policy's path reaches {reach:.2f} m)")
+        if best == kept_i:  # timed when it was chosen; it is now the plan being driven, from here
+            assert self._prev is not None
+            self._prev = _Previous(window.t, to_odom(window.pose, path), self._prev.target, self._prev.noise)
+            return PlannerResult(path.astype(np.float32), src, 0.0, stages, candidates=int(cfg.k),
+                                 rejected=int((~free).sum()),
+                                 reason=f"kept the path being driven: none of {cfg.k} fresh draws scores higher")
         if readout[_CONF] >= cfg.confident_min:
             path = retime(path, cfg.v_max)
         self._prev = _Previous(window.t, to_odom(window.pose, path), window.preferred_track, noise[best].copy())

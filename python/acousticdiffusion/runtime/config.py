@@ -78,7 +78,8 @@ class LoopConfig:
     the default) or ``ddimN`` (N DDIM steps of the diffusion teacher; ``ddim16`` is the paper's sampler).
     docs/policy.md "Samplers"."""
     recognizer: str = ""
-    """Recognizer checkpoint folder; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the shipped embedded one."""
+    """Recognizer checkpoint folder or shipped model name; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the
+    shipped embedded one (``recognizer/embedded``)."""
     policy_threads: int = 2
     recognizer_threads: int = 1
     replan_period_s: float = 0.65
