@@ -392,9 +392,13 @@ def test_a_draw_reaching_more_belief_or_a_wall_replaces_the_kept_path() -> None:
     end = first[-1]
     wall_x = float(first[60, 0])  # a wall across the rest of the 60 deg path
     grid = wall(wall_x, float(first[60, 1]) - 0.3, float(first[60, 1]) + 0.3)
-    res = q.plan(window(t=0.7, pose=pose, peak=(end[0] - pose[0], end[1] - pose[1]), grid=grid),
-                 np.random.default_rng(1))
+    blocked = window(t=0.7, pose=pose, peak=(end[0] - pose[0], end[1] - pose[1]), grid=grid)
+    res = q.plan(blocked, np.random.default_rng(1))
     assert "kept" not in res.reason and res.action == "path"
+    # `rejected` counts the K drawn candidates only, not the refused kept path
+    r, _, _ = _driving_60deg()
+    r.cfg = dataclasses.replace(r.cfg, keep_previous=False)
+    assert res.rejected == r.plan(blocked, np.random.default_rng(1)).rejected >= 1
 
 
 def test_a_robot_off_the_driven_path_gets_no_kept_candidate() -> None:

@@ -91,9 +91,10 @@ class CandidateConfig:
     """Candidate 0 of each plan starts from the noise of the previous plan's chosen candidate (same
     target); the others draw fresh noise. Works with every sampler (the one-step student included)."""
     keep_previous: bool = True
-    """The rest of the path being driven (same target, still moving, collision-free) joins the K drawn
-    candidates and is scored like them (its consistency penalty is 0): a fresh draw replaces it only
-    when it reaches more belief by more than the consistency term."""
+    """The rest of the path being driven (same target, still moving, collision-free, the robot on it and
+    keeping up) joins the K drawn candidates and is scored like them (its consistency penalty is only
+    the follower's lag): a fresh draw replaces it only when it reaches more belief by more than the
+    consistency term."""
     stay_below_m: float = 0.1
     """A chosen path whose farthest point is closer than this is an explicit ``stay``."""
     confident_min: float = 0.35
@@ -331,7 +332,7 @@ class CandidatePlanner:
             if kept is not None:
                 rest, age = kept
                 return PlannerResult(rest.astype(np.float32), src, 0.0, stages, candidates=int(cfg.k),
-                                     rejected=int((~free).sum()),
+                                     rejected=int((~free[: cfg.k]).sum()),
                                      reason=f"no caller heard: driving on the plan of {age:.1f} s ago toward its "
                                             f"last bearing")
             self._prev = None
@@ -341,10 +342,10 @@ class CandidatePlanner:
             assert self._prev is not None
             self._prev = _Previous(window.t, to_odom(window.pose, path), self._prev.target, self._prev.noise)
             return PlannerResult(path.astype(np.float32), src, 0.0, stages, candidates=int(cfg.k),
-                                 rejected=int((~free).sum()),
+                                 rejected=int((~free[: cfg.k]).sum()),
                                  reason=f"kept the path being driven: none of {cfg.k} fresh draws scores higher")
         if readout[_CONF] >= cfg.confident_min:
             path = retime(path, cfg.v_max)
         self._prev = _Previous(window.t, to_odom(window.pose, path), window.preferred_track, noise[best].copy())
         return PlannerResult(path.astype(np.float32), src, float(angles[best]), stages,
-                             candidates=int(cfg.k), rejected=int((~free).sum()))
+                             candidates=int(cfg.k), rejected=int((~free[: cfg.k]).sum()))
