@@ -16,6 +16,9 @@ bearing where ODAS last accepted it, ``WindowInputs.target``). Then:
   silent is still there), else an explicit ``stay``, instead of a few centimetres pointing anywhere;
 * the belief is confident (ATTRACT confidence >= ``confident_min``): the path is re-timed so it is
   driven at ``v_max`` (its shape unchanged; it ends earlier and the robot waits at its end);
+* ``keep_previous``: the rest of the path being driven, from its waypoint nearest the robot, competes
+  with the K draws (refused when the caller changed, it collides or ended, or the robot is off it or
+  held up), so a steady caller gets agreeing plans;
 * opt-in ``turn_first_deg``: with no path being driven, a caller more than that off the heading gets a
   ``rotate`` toward its bearing before anything is sampled.
 
@@ -179,6 +182,14 @@ def retime(path: F64, speed: float, dt: float = 0.1) -> F64:
     return np.stack([np.interp(want, s, pts[:, 0]), np.interp(want, s, pts[:, 1])], axis=1)
 
 
+def _tail_here(path_odom: F64, start: int, pose: tuple[float, float, float]) -> F64:
+    """An odom-frame path from waypoint ``start`` on, padded with its end point to its length, in the
+    robot frame at ``pose``."""
+    rest = path_odom[start:]
+    rest = np.vstack([rest, np.repeat(rest[-1:], path_odom.shape[0] - rest.shape[0], axis=0)])
+    return to_robot(pose, rest)
+
+
 @dataclasses.dataclass
 class _Previous:
     t: float
@@ -209,12 +220,9 @@ class CandidatePlanner:
         if p is None:
             return None
         shift = int(round((window.t - p.t) / L.TICK_S))
-        n = p.path_odom.shape[0]
-        if shift < 0 or shift >= n:
+        if shift < 0 or shift >= p.path_odom.shape[0]:
             return None
-        rest = p.path_odom[shift:]
-        rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
-        return to_robot(window.pose, rest)
+        return _tail_here(p.path_odom, shift, window.pose)
 
     def _rest_from_here(self, window: WindowInputs, tolerance_m: float = 0.15, max_lag_s: float = 0.5) -> F64 | None:
         """The previous plan from its point nearest the robot on (the follower may lag the plan's clock a
@@ -229,10 +237,7 @@ class CandidatePlanner:
         clock = int(round((window.t - p.t) / L.TICK_S))
         if d[j] > tolerance_m or j < min(clock, p.path_odom.shape[0] - 1) - int(round(max_lag_s / L.TICK_S)):
             return None
-        n = p.path_odom.shape[0]
-        rest = p.path_odom[j:]
-        rest = np.vstack([rest, np.repeat(rest[-1:], n - rest.shape[0], axis=0)])
-        return to_robot(window.pose, rest)
+        return _tail_here(p.path_odom, j, window.pose)
 
     def _previous_here(self, window: WindowInputs) -> F64 | None:
         """The rest of the previous plan while the preferred track is the one it was planned for."""
