@@ -457,6 +457,37 @@ def test_odometry_feed_receives_lines_and_skips_bad_ones(transport: str) -> None
         feed.close()
 
 
+def test_udp_publisher_keeps_the_first_plan_after_the_receiver_comes_up() -> None:
+    """A hold sent while nobody listens is refused by ICMP; the connected socket reports that on the
+    next send, which must not cost the first plan the receiver could have had."""
+    import json
+    import socket
+    import time
+
+    from acousticdiffusion.runtime.config import PublishConfig
+    from acousticdiffusion.runtime.publish import PathPublisher
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()  # a free port nobody listens on yet
+    pub = PathPublisher(PublishConfig(transport="udp", host="127.0.0.1", port=port))
+    try:
+        pub.publish({"type": "hold", "seq": 0})  # refused: nobody listens
+        time.sleep(0.1)  # the ICMP error arrives
+        rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        rx.bind(("127.0.0.1", port))
+        rx.settimeout(5)
+        try:
+            pub.publish({"type": "stay", "seq": 1})
+            assert json.loads(rx.recv(4096)) == {"type": "stay", "seq": 1}
+        finally:
+            rx.close()
+        assert pub.sent == 2
+    finally:
+        pub.close()
+
+
 def test_tcp_publisher_sends_every_line_to_every_client_and_drops_gone_ones() -> None:
     import json
     import socket

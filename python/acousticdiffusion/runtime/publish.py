@@ -78,10 +78,19 @@ class PathPublisher:
     def publish(self, msg: dict[str, Any]) -> None:
         data = (json.dumps(msg) + "\n").encode()
         if self.cfg.transport == "udp":
-            try:
-                self._sock.send(data)
-            except OSError as exc:  # nobody listening is normal for UDP; say so once in a while
-                log.debug("paths: UDP send failed: %s", exc)
+            # A datagram sent while nobody listened comes back as ICMP port unreachable, which a connected
+            # UDP socket reports on its *next* send, dropping that datagram: send once more, so that the
+            # first plan after the receiver comes up is not lost to a hold sent before it.
+            for attempt in range(2):
+                try:
+                    self._sock.send(data)
+                    break
+                except ConnectionRefusedError as exc:
+                    if attempt:
+                        log.debug("paths: UDP send failed: %s", exc)
+                except OSError as exc:  # nobody listening is normal for UDP; say so once in a while
+                    log.debug("paths: UDP send failed: %s", exc)
+                    break
         else:
             with self._lock:
                 for c in list(self._clients):
