@@ -110,3 +110,23 @@ def test_the_follower_turns_in_place_on_a_rotate_and_then_stands_still() -> None
     assert f.command((1.0, 2.0, 0.5 + math.radians(60))) == (0.0, 0.0)  # there: stands still
     f.set_path(np.array([[1.0, 0.0], [2.0, 0.0]]), (0.0, 0.0, 0.0))
     assert f.command((0.0, 0.0, 0.0))[0] > 0  # a new path replaces the turn
+
+
+@needs_espeak
+def test_a_scene_without_sources_still_streams_every_hop(tmp_path_factory) -> None:  # type: ignore[no-untyped-def]
+    cfg, lib = library(tmp_path_factory, "val")
+    scene = dataclasses.replace(make_scene(cfg, lib, 4, None, False), sources=())
+    world = ClosedLoopWorld(scene, lib, cfg, with_audio=True)
+    chunks = [world.advance(25, lambda p: (0.0, 0.3)) for _ in range(4)]
+    assert world.hop == 100
+    assert np.array_equal(np.concatenate([c.timestamps for c in chunks]), np.arange(1, 101))
+    assert all(len(c.sst) == 25 and len(c.audio or []) == 25 for c in chunks)
+    assert not any(any(b) for c in chunks for b in (c.audio or []))  # silence, no tracks
+    assert not any(c.recognitions for c in chunks)
+
+
+def test_the_simulator_refuses_a_chunk_length_that_disagrees_with_its_sources() -> None:
+    srcs = _sources(50, np.random.default_rng(3))
+    with pytest.raises(ValueError, match=r"shape \(40,\)"):
+        OdasSim(SimParams(), np.random.default_rng(1)).step(srcs, 40)
+    assert OdasSim(SimParams(), np.random.default_rng(1)).step([], 40).timestamp.shape == (40,)

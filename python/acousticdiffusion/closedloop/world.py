@@ -105,7 +105,9 @@ class ClosedLoopWorld:
                 idx = ((s.offset_hops + gh[:, None]) * HOP + np.arange(HOP)[None, :]) % clip.shape[0]
                 audio = (clip[idx.reshape(-1)] * s.level).astype(np.float32)
             sources.append(SimSource(az[i], el[i], act[s.clip][k], s.level, detectability(self.cfg.sim, s.cls), audio))
-        stream = self.sim.step(sources)
+        stream = self.sim.step(sources, n_hops)
+        if self.with_audio and stream.separated is None:  # no sources: ODAS still sends every hop, silent
+            stream = dataclasses.replace(stream, separated=np.zeros((n_hops, self.cfg.sim.slots, HOP), dtype=np.int16))
         ready = self._recognitions(stream)
         self.hop += n_hops
         return WorldChunk(stream.timestamp, poses, ssl_messages(stream), sst_messages(stream),

@@ -131,8 +131,12 @@ class OdasSim:
         sec = p.inactivity_limit_s[max(k, 0)] + self.rng.uniform(-p.linger_jitter_s, p.linger_jitter_s)
         return max(1, int(round(sec / p.hop_s)))
 
-    def step(self, sources: list[SimSource]) -> SimStream:
-        n = sources[0].az.shape[0] if sources else 0
+    def step(self, sources: list[SimSource], n_hops: int | None = None) -> SimStream:
+        """Simulate the next chunk; its length is the sources' (``n_hops``, when given, must agree), or
+        ``n_hops`` for a scene without sources (ODAS still sends every hop: phantoms and silence)."""
+        n = sources[0].az.shape[0] if sources else int(n_hops or 0)
+        if sources and n_hops is not None and n != n_hops:
+            raise ValueError(f"source 0: az/el/active must have shape ({n_hops},), got {sources[0].az.shape}")
         for i, s in enumerate(sources):
             if s.az.shape != (n,) or s.el.shape != (n,) or s.active.shape != (n,):
                 raise ValueError(f"source {i}: az/el/active must have shape ({n},), got {s.az.shape}, {s.el.shape}, {s.active.shape}")
