@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fit-recognition-model": ("acousticdiffusion.dataset.recognition_cli", "fit the dataset's real-ODAS recognition model on the corpus"),
     "odas-loop": ("acousticdiffusion.odasloop.loop_cli", "closed-loop trials with a real odaslive (runtime vs ODAS-goal); Table VI"),
     "odas-corpus": ("acousticdiffusion.odasloop.corpus_cli", "record the labelled corpus of real odaslive output (resumable)"),
+    "emulated-corpus": ("acousticdiffusion.closedloop.corpus_cli", "write the emulator's own labelled separated tracks as a corpus (resumable)"),
     "odas-emulate": ("acousticdiffusion.closedloop.emulate_cli", "replay an ODAS capture to a listener over TCP, as ODAS would"),
     "synth": ("acousticdiffusion.dataset.synth_cli", "synthesize a train or val split of training windows (sharded, resumable)"),
     "sim-fit": ("acousticdiffusion.sim.fit_cli", "fit the DoA simulator to the real ODAS captures and write the report"),

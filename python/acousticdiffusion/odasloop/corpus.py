@@ -35,6 +35,7 @@ import numpy as np
 
 from acousticdiffusion import atomic
 from acousticdiffusion.angles import wrap
+from acousticdiffusion.closedloop.corpus import manifest, scene_entry, scene_folders
 from acousticdiffusion.odasloop.robot import ScriptedMotion
 from acousticdiffusion.odasloop.scene import LoopScene, RobotStart, RoomSpec, SourceSpec, validate
 from acousticdiffusion.scenes.library import CALLER_CLASSES, CLASSES, SPEAKER_CLASSES
@@ -152,27 +153,8 @@ def record_scene(i: int, spec: CorpusSpec, root: Path, binary: Path) -> dict[str
     return scene_entry(final)
 
 
-def scene_entry(folder: Path) -> dict[str, Any]:
-    t = json.loads((folder / "truth.json").read_text())
-    tracks = t.get("tracks") or {}
-    return {"id": folder.name, "split": t["split"], "classes": [s["cls"] for s in t["sources"]],
-            "motion": t["motion"]["kind"], "rt60_s": t["room"]["rt60_s"], "duration_s": t["duration_s"],
-            "tracks": len(tracks), "tracks_labelled": sum(1 for v in tracks.values() if v["source"]),
-            "bytes": sum(p.stat().st_size for p in folder.iterdir())}
-
-
 def write_manifest(root: Path, spec: CorpusSpec) -> dict[str, Any]:
-    entries = [scene_entry(p) for p in sorted((root / "scenes").iterdir()) if p.is_dir() and not p.name.startswith(".")]
-    counts: dict[str, dict[str, int]] = {}
-    for e in entries:
-        for c in e["classes"]:
-            counts.setdefault(c, {"fit": 0, "val": 0})[e["split"]] += 1
-    man = {"format": FORMAT, "spec": dataclasses.asdict(spec), "scenes": entries,
-           "totals": {"scenes": len(entries), "fit": sum(e["split"] == "fit" for e in entries),
-                      "val": sum(e["split"] == "val" for e in entries), "bytes": sum(e["bytes"] for e in entries),
-                      "audio_s": sum(e["duration_s"] for e in entries), "tracks": sum(e["tracks"] for e in entries),
-                      "tracks_labelled": sum(e["tracks_labelled"] for e in entries)},
-           "class_counts": counts}
+    man = manifest(FORMAT, dataclasses.asdict(spec), [scene_entry(p) for p in scene_folders(root)])
     atomic.write_json(root / "manifest.json", man)
     return man
 
