@@ -45,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=30.0, help="seconds of simulated scene (default %(default)s)")
     parser.add_argument("--policy", default=None,
                         help="exported policy folder or shipped model name (default: the runtime's, robot.toml [runtime] policy)")
+    parser.add_argument("--recognizer", default=None,
+                        help="recognizer checkpoint folder or shipped model name, e.g. recognizer/embedded-odas2 "
+                        "(default: the runtime's, robot.toml [runtime] recognizer)")
     from acousticdiffusion.runtime.viz.options import DEFAULT_PORT, port_number
 
     parser.add_argument("--foxglove", nargs="?", const=DEFAULT_PORT, default=None, type=port_number, metavar="PORT",
@@ -76,12 +79,15 @@ def demo_policy(policy: str | None) -> str:
     return RuntimeConfig.from_toml(shipped_config("robot")).runtime.policy
 
 
-def runtime_config(out: Path, tcp: list[int], udp: list[int], policy: str, grid_port: int | None = None) -> Path:
+def runtime_config(out: Path, tcp: list[int], udp: list[int], policy: str, grid_port: int | None = None,
+                   recognizer: str | None = None) -> Path:
     """The runtime's robot.toml for the demo: loopback ports, no run-log folder of its own; with
-    ``grid_port`` an ``[obstacles]`` UDP source (the simulated lidar)."""
+    ``grid_port`` an ``[obstacles]`` UDP source (the simulated lidar); with ``recognizer`` that
+    checkpoint instead of the runtime's default."""
     ssl, sst, sep, post = tcp
     odom, path = udp
-    text = (f'[runtime]\npolicy = "{policy}"\nlog_dir = ""\nstatus_every_s = 5.0\n\n'
+    rec = "" if recognizer is None else f"recognizer = {json.dumps(recognizer)}\n"
+    text = (f'[runtime]\npolicy = {json.dumps(policy)}\n{rec}log_dir = ""\nstatus_every_s = 5.0\n\n'
             f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
             f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = {post}\n')
     if grid_port is not None:
@@ -111,7 +117,7 @@ def run_demo(args: argparse.Namespace) -> dict[str, Any]:
     tcp = free_ports(4)
     udp = free_ports(3, socket.SOCK_DGRAM)  # odometry, paths, lidar grids
     grid_port = udp[2]
-    cfg_path = runtime_config(out, tcp, udp[:2], demo_policy(args.policy), grid_port)
+    cfg_path = runtime_config(out, tcp, udp[:2], demo_policy(args.policy), grid_port, args.recognizer)
     run_dir = fresh_run_dir(out)
     env = dict(os.environ)
     rt_log = (out / "runtime.log").open("w")
@@ -185,6 +191,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
 
     truth = json.loads((out / "truth.json").read_text())
     latency = json.loads((run_dir / "latency.json").read_text())
+    meta = json.loads((run_dir / "meta.json").read_text())
     mcap = None
     if all(importlib.util.find_spec(m) is not None for m in ("foxglove", "mcap")):  # the viz extra: record for Foxglove
         from acousticdiffusion.runtime.viz.export_cli import export_run_log
@@ -208,6 +215,7 @@ def report(out: Path, run_dir: Path) -> dict[str, Any]:
     dist = np.hypot(poses[:, 1] - callers[0]["x"], poses[:, 2] - callers[0]["y"]) if callers else np.zeros(len(poses))
     errs = np.array([e for _, e in rows])
     metrics = {
+        "policy": meta.get("policy"), "recognizer": meta.get("recognizer"),
         "scene": truth["scene"], "duration_s": float(poses[-1, 0]) if len(poses) else 0.0,
         "plans": sum(p["type"] != "hold" for p in plans), "holds": sum(p["type"] == "hold" for p in plans),
         "mean_bearing_error_deg": float(errs.mean()) if errs.size else None,
@@ -288,6 +296,16 @@ def plot_demo(path: Path, truth: dict, plans: list[dict], rows: list[tuple[float
     return out
 
 
+def _model_name(path: str | None) -> str:
+    """A shipped model as its name (``recognizer/embedded``), any other folder as its path."""
+    if path is None:
+        return "unknown"
+    from acousticdiffusion.resources import models_dir
+
+    p, root = Path(path).resolve(), models_dir().resolve()
+    return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
+
+
 def markdown(m: dict[str, Any], png: str) -> str:
     lat = m["latency"]["stages"]
     rows = "\n".join(f"| {k} | {v['count']} | {v['mean_ms']:.2f} | {v['p95_ms']:.2f} |" for k, v in lat.items())
@@ -297,7 +315,8 @@ def markdown(m: dict[str, Any], png: str) -> str:
     return f"""# AcousticDiffusion end-to-end demo
 
 Runtime (`acousticdiffusion run`) and emulated ODAS with a simulated robot
-(`acousticdiffusion odas-emulate --simulate {m['scene']['seed']}`) over loopback TCP/UDP, shipped models.
+(`acousticdiffusion odas-emulate --simulate {m['scene']['seed']}`) over loopback TCP/UDP.
+Policy `{_model_name(m['policy'])}`, recognizer `{_model_name(m['recognizer'])}`.
 
 ![demo]({png})
 

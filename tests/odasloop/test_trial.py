@@ -409,6 +409,23 @@ def test_trial_with_the_runtime_process_on_free_ports(tmp_path: Path, wav: Path)
     from acousticdiffusion.tomlconfig import read_toml
 
     assert "policy =" not in cfg and res["policy"] == read_toml(shipped_config("robot"))["runtime"]["policy"]
+    # nor a recognizer: the record names the checkpoint the runtime loaded (its run log's meta.json)
+    from acousticdiffusion.runtime.build import recognizer_dir
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    assert "recognizer =" not in cfg and res["recognizer"] == str(recognizer_dir(RuntimeConfig()))
+
+
+def test_trial_config_takes_the_chosen_policy_and_recognizer(tmp_path: Path) -> None:
+    from acousticdiffusion.odasloop.trial import runtime_config_text
+    from acousticdiffusion.runtime.config import RuntimeConfig
+
+    path = tmp_path / "robot.toml"
+    path.write_text(runtime_config_text(0, 0, 0, 0, 9101, "my/policy dir", 3, "recognizer/embedded-odas2"))
+    cfg = RuntimeConfig.from_toml(path)
+    assert (cfg.runtime.policy, cfg.runtime.recognizer, cfg.runtime.seed) == ("my/policy dir", "recognizer/embedded-odas2", 3)
+    path.write_text(runtime_config_text(0, 0, 0, 0, 9101, None, 3))
+    assert RuntimeConfig.from_toml(path).runtime.recognizer == RuntimeConfig().runtime.recognizer
 
 
 def test_listening_ports_are_read_from_the_runtime_log() -> None:

@@ -49,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=0.0, help="seconds (default: the scene's)")
     parser.add_argument("--policy", default=None,
                         help="policy folder or shipped model name the runtime loads (default: the runtime's, robot.toml [runtime] policy)")
+    parser.add_argument("--recognizer", default=None,
+                        help="recognizer checkpoint folder or shipped model name the runtime loads, e.g. recognizer/embedded "
+                        "(default: the runtime's, robot.toml [runtime] recognizer)")
     parser.add_argument("--out", type=Path, default=Path("runs/odas-loop"))
     parser.add_argument("--table", type=Path, default=None, metavar="DIR",
                         help="only write Table VI (table6.md, table6.json) from the trial.json files under DIR")
@@ -91,7 +94,7 @@ def trial_settings(args: argparse.Namespace, controller: str, seed: int, extra: 
     from acousticdiffusion.odasloop.trial import TrialSettings
 
     return TrialSettings(controller=controller, pace=args.pace, seed=seed, duration_s=args.duration,
-                         policy=args.policy, kill_odas_at_s=args.kill_odas_at, runtime_args=extra,
+                         policy=args.policy, recognizer=args.recognizer, kill_odas_at_s=args.kill_odas_at, runtime_args=extra,
                          **({"odas_energy_mu": args.odas_energy} if args.odas_energy else {}))
 
 

@@ -63,6 +63,8 @@ class TrialSettings:
     """0: the scene's."""
     policy: str | None = None
     """Policy folder or shipped model the runtime loads (None: the runtime's own default)."""
+    recognizer: str | None = None
+    """Recognizer checkpoint folder or shipped model the runtime loads (None: the runtime's own default)."""
     motion: ScriptedMotion = ScriptedMotion()
     kill_odas_at_s: float = 0.0
     """> 0: kill odaslive once at this loop time (shows that a crash is survived and counted)."""
@@ -98,10 +100,12 @@ def runtime_policy(policy: str | None) -> str:
     return str(read_toml(shipped_config("robot"))["runtime"]["policy"])
 
 
-def runtime_config_text(ssl: int, sst: int, sep: int, odom: int, path: int, policy: str | None, seed: int) -> str:
+def runtime_config_text(ssl: int, sst: int, sep: int, odom: int, path: int, policy: str | None, seed: int,
+                        recognizer: str | None = None) -> str:
     """The trial's runtime config: the defaults (the shipped robot.toml) with this trial's ports (0: the
-    runtime picks a free one), seed and policy (None: the runtime's default)."""
-    chosen = "" if policy is None else f'policy = "{policy}"\n'
+    runtime picks a free one), seed, policy and recognizer (None: the runtime's default)."""
+    chosen = "" if policy is None else f"policy = {json.dumps(policy)}\n"
+    chosen += "" if recognizer is None else f"recognizer = {json.dumps(recognizer)}\n"
     return (f'[runtime]\n{chosen}log_dir = ""\nseed = {seed}\nstatus_every_s = 5.0\n\n'
             f'[odometry]\ntransport = "udp"\nport = {odom}\n\n[publish]\ntransport = "udp"\nport = {path}\n\n'
             f'[odas_listener]\nssl_port = {ssl}\nsst_port = {sst}\nseparated_port = {sep}\npostfiltered_port = -1\n')
@@ -117,14 +121,22 @@ def listening_ports(log_text: str) -> dict[str, Any] | None:
     return None
 
 
+def _runtime_recognizer(out: Path, settings: TrialSettings) -> str | None:
+    """The recognizer checkpoint the trial's runtime loaded (its run log's meta.json), else the one asked for."""
+    meta = out / "run" / "meta.json"
+    if meta.is_file():
+        return json.loads(meta.read_text()).get("recognizer") or settings.recognizer
+    return settings.recognizer
+
+
 class RuntimeProcess:
     """``acousticdiffusion run`` as a separate process; it binds free ports itself (0 in its config)
     and the ports it got are read from its ``listening:`` log line, so concurrent loops never race for
     a port. Odometry is sent to it at 50 Hz."""
 
     def __init__(self, out: Path, policy: str | None, seed: int, path_port: int, pose: Any, timeout: float,
-                 extra_args: tuple[str, ...] = ()) -> None:
-        cfg = atomic.write_text(out / "robot.toml", runtime_config_text(0, 0, 0, 0, path_port, policy, seed))
+                 extra_args: tuple[str, ...] = (), recognizer: str | None = None) -> None:
+        cfg = atomic.write_text(out / "robot.toml", runtime_config_text(0, 0, 0, 0, path_port, policy, seed, recognizer))
         self.log = out / "runtime.log"
         self._fh = self.log.open("wb")
         self.proc = subprocess.Popen([sys.executable, "-m", "acousticdiffusion.cli", "run", "--config", str(cfg),
@@ -253,7 +265,7 @@ def run_trial(scene: LoopScene, settings: TrialSettings, out: Path, binary: Path
     if settings.controller == "runtime":
         controller = PathController()
         runtime = RuntimeProcess(out, settings.policy, settings.seed, controller.port, lambda: robot.pose,
-                                 settings.runtime_start_timeout_s, settings.runtime_args)
+                                 settings.runtime_start_timeout_s, settings.runtime_args, settings.recognizer)
         forward: dict[str, int | None] = dict(runtime.ports)
     else:
         forward = {"ssl": None, "sst": None, "separated": None}
@@ -316,6 +328,7 @@ def run_trial(scene: LoopScene, settings: TrialSettings, out: Path, binary: Path
     wall = time.monotonic() - t0
     result = _result(scene, settings, list(clips), np.asarray(poses), tee, odas, renderer, robot, controller, pacing,
                      clipped, duration, wall, time.process_time() - cpu0, load_before, runtime_rc)
+    result["recognizer"] = _runtime_recognizer(out, settings) if settings.controller == "runtime" else None
     if settings.record:
         write_captures(out, scene, tee, result)
     atomic.write_json(out / "trial.json", result)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from pathlib import Path
 
 from acousticdiffusion.policy.onnx_runtime import OnnxPolicy
 from acousticdiffusion.recognizer.config import RecognizerConfig
+from acousticdiffusion.recognizer.interface import default_checkpoint_dir
 from acousticdiffusion.resources import resolve_model
 from acousticdiffusion.runtime.candidates import CandidatePlanner
 from acousticdiffusion.runtime.config import RuntimeConfig
@@ -19,8 +21,14 @@ from acousticdiffusion.windows.layout import LAYOUT_VERSION
 log = logging.getLogger(__name__)
 
 
+def recognizer_dir(cfg: RuntimeConfig) -> Path:
+    """The recognizer checkpoint folder the runtime loads: ``[runtime] recognizer`` (a folder or shipped
+    model name), else ``$AD_RECOGNIZER_CHECKPOINT``, else the shipped default."""
+    return resolve_model(cfg.runtime.recognizer, "[runtime] recognizer") if cfg.runtime.recognizer else default_checkpoint_dir()
+
+
 def load_stage(cfg: RuntimeConfig) -> RecognitionStage:
-    rc = RecognizerConfig(checkpoint=str(resolve_model(cfg.runtime.recognizer, "[runtime] recognizer")) if cfg.runtime.recognizer else None,
+    rc = RecognizerConfig(checkpoint=str(recognizer_dir(cfg)),
                           threads=cfg.runtime.recognizer_threads, hop_s=cfg.runtime.recognizer_hop_s)
     rec, _ = rc.build()
     return RecognitionStage(rec, cfg.runtime.recognizer_hop_s, cfg.runtime.recognizer_first_s or None)

@@ -37,7 +37,7 @@ from acousticdiffusion.odas.live import (
     HandoverEvent,
     OdasLink,
 )
-from acousticdiffusion.runtime.build import build_core, load_stage
+from acousticdiffusion.runtime.build import build_core, load_stage, recognizer_dir
 from acousticdiffusion.resources import resolve_model
 from acousticdiffusion.runtime.config import RuntimeConfig
 from acousticdiffusion.runtime.core import Health, Input, Plan, TrackReset
@@ -149,7 +149,7 @@ class RuntimeService:
         return {"format": "acousticdiffusion-runlog/1", "started": dt.datetime.now().isoformat(timespec="seconds"),
                 "config": {f.name: dataclasses.asdict(getattr(self.cfg, f.name)) for f in dataclasses.fields(self.cfg)},
                 "policy": str(resolve_model(self.cfg.runtime.policy)), "policy_step": pol.meta.get("step") if pol else None,
-                "recognizer_backend": self.stage.recognizer.backend.name,
+                "recognizer": str(recognizer_dir(self.cfg)), "recognizer_backend": self.stage.recognizer.backend.name,
                 "speech_threshold": self.stage.speech_threshold, "beta": self.stage.beta, "versions": _versions()}
 
     def ports(self) -> dict[str, int | None]:

@@ -92,15 +92,23 @@ class DecisionInputs:
 
 
 def decision_inputs(featurizer: EmbeddedFeaturizer, tracks: Sequence[CorpusTrack], spec: WindowSpec,
-                    track_spec: TrackSpeechSpec, hop_s: float = 0.5, batch: int = 32) -> list[DecisionInputs]:
-    """Fitting inputs on the corpus, computed exactly as ``Recognizer.process`` does at run time."""
+                    track_spec: TrackSpeechSpec, hop_s: float = 0.5, batch: int = 32,
+                    progress: bool = False) -> list[DecisionInputs]:
+    """Fitting inputs on the corpus, computed exactly as ``Recognizer.process`` does at run time
+    (``progress``: a bar over the decisions)."""
     n = spec.window_samples
     tv = TrackVad(featurizer.vad, track_spec)
     vad: list[list[np.ndarray]] = [[] for _ in tracks]
     lat: list[list[np.ndarray]] = [[] for _ in tracks]
     stats: list[list[np.ndarray]] = [[] for _ in tracks]
     floats = [to_float_audio(tr.audio) for tr in tracks]
-    for step in _lockstep(tracks, hop_s):
+    steps = _lockstep(tracks, hop_s)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=sum(len(st) for st in steps), desc="corpus decisions", unit="decision")
+    for step in steps:
         for s in range(0, len(step), batch):
             part = step[s : s + batch]
             for i, e in part:
@@ -111,6 +119,10 @@ def decision_inputs(featurizer: EmbeddedFeaturizer, tracks: Sequence[CorpusTrack
                 vad[i].append(tv.features(i))
                 lat[i].append(f.latent_raw[k])
                 stats[i].append(f.speech_stats[k])
+            if bar is not None:
+                bar.update(len(part))
+    if bar is not None:
+        bar.close()
     return [DecisionInputs(tr, np.asarray(vad[i]).reshape(-1, len(TRACK_FEATURES)),
                            np.asarray(lat[i], np.float32).reshape(-1, LATENT_DIM), np.asarray(stats[i]).reshape(-1, 3))
             for i, tr in enumerate(tracks)]

@@ -124,7 +124,7 @@ def fit_with_corpus(clips: Sequence[Clip], corpus: str | Path | Sequence[str | P
             raise ValueError(f"corpus {root}: no labelled tracks in the fit split")
         log.info("corpus %s: %d fit tracks", root, len(found))
         tracks += found
-    di = [d for d in decision_inputs(fz, tracks, spec, track_spec, cfg.hop_s, cfg.batch) if d.vad.shape[0]]
+    di = [d for d in decision_inputs(fz, tracks, spec, track_spec, cfg.hop_s, cfg.batch, progress=progress) if d.vad.shape[0]]
     c_vad = np.concatenate([d.vad for d in di])
     c_lat = np.concatenate([d.latent_raw for d in di]).astype(np.float64)
     c_stats = np.concatenate([d.speech_stats for d in di])
