@@ -13,7 +13,8 @@ from acousticdiffusion.resources import ModelNotFoundError, models_dir, resolve_
 def test_shipped_models_and_configs_live_inside_the_package() -> None:
     pkg = resources.package_dir()
     assert models_dir() == pkg / "models"
-    assert shipped_models() == ["policy", "policy-eps", "policy-occ", "recognizer/embedded", "recognizer/embedded-odas", "recognizer/embedded-odas2"]
+    assert shipped_models() == ["policy", "policy-eps", "policy-occ", "recognizer/embedded", "recognizer/embedded-odas", "recognizer/embedded-odas2",
+                               "recognizer/embedded-odas3"]
     assert shipped_config("robot") == pkg / "configs" / "robot.toml" == shipped_config("robot.toml")
     with pytest.raises(FileNotFoundError, match="shipped: distill, field, policy, policy-occ, robot, synth"):
         shipped_config("nope")

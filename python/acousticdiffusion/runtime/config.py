@@ -77,9 +77,10 @@ class LoopConfig:
     """How the policy draws its paths: ``onestep`` (the distilled one-step student attached to the policy,
     the default) or ``ddimN`` (N DDIM steps of the diffusion teacher; ``ddim16`` is the paper's sampler).
     docs/policy.md "Samplers"."""
-    recognizer: str = ""
+    recognizer: str = "recognizer/embedded-odas3"
     """Recognizer checkpoint folder or shipped model name; empty: ``$AD_RECOGNIZER_CHECKPOINT`` or the
-    shipped embedded one (``recognizer/embedded``)."""
+    synthesized-set fit (``recognizer/embedded``, the one the dataset and the policies' training use).
+    The default is fitted on real ODAS-separated tracks and the emulator's (docs/recognizer.md)."""
     policy_threads: int = 2
     recognizer_threads: int = 1
     replan_period_s: float = 0.65
