@@ -66,3 +66,8 @@ def test_demo_config_takes_the_chosen_recognizer(tmp_path: Path) -> None:
     assert recognizer_dir(cfg).name == "embedded-odas2" and recognizer_dir(cfg).is_dir()
     plain = RuntimeConfig.from_toml(runtime_config(tmp_path, [1, 2, 3, 4], [5, 6], "policy/default"))
     assert plain.runtime.recognizer == RuntimeConfig().runtime.recognizer
+
+
+def test_demo_refuses_a_model_that_does_not_exist_before_starting(tmp_path: Path, caplog) -> None:  # type: ignore[no-untyped-def]
+    assert cli.main(["demo", "--out", str(tmp_path), "--recognizer", "recognizer/nope"]) == 2
+    assert "`demo --recognizer` = 'recognizer/nope'" in caplog.text and not (tmp_path / "robot.toml").exists()

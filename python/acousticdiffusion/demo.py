@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default=None,
                         help="exported policy folder or shipped model name (default: the runtime's, robot.toml [runtime] policy)")
     parser.add_argument("--recognizer", default=None,
-                        help="recognizer checkpoint folder or shipped model name, e.g. recognizer/embedded-odas2 "
+                        help="recognizer checkpoint folder or shipped model name, e.g. recognizer/embedded "
                         "(default: the runtime's, robot.toml [runtime] recognizer)")
     from acousticdiffusion.runtime.viz.options import DEFAULT_PORT, port_number
 
@@ -342,6 +342,16 @@ Policy `{_model_name(m['policy'])}`, recognizer `{_model_name(m['recognizer'])}`
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
+    from acousticdiffusion.errors import ModelNotFoundError
+    from acousticdiffusion.resources import resolve_model
+
+    try:  # before two processes start and the emulator waits for a runtime that cannot load its models
+        for key, ref in (("--policy", args.policy), ("--recognizer", args.recognizer)):
+            if ref is not None:
+                resolve_model(ref, f"demo {key}")
+    except ModelNotFoundError as exc:
+        log.error("%s", exc)
+        return 2
     try:
         m = run_demo(args)
     except RuntimeError as exc:

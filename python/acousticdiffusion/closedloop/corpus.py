@@ -95,7 +95,7 @@ def scene_motion(i: int, spec: EmulatedCorpusSpec) -> Motion:
 
 
 def scene_seed(i: int, spec: EmulatedCorpusSpec) -> int:
-    """The scene sampler's seed of scene ``i``: distinct per (seed, i), never a dataset seed's pattern."""
+    """The scene sampler's seed of scene ``i``, drawn from ``(spec.seed, i)``."""
     return int(np.random.default_rng([spec.seed, i, 13]).integers(1, 2**31 - 1))
 
 
