@@ -293,7 +293,9 @@ def test_bad_runtime_config_names_the_field(tmp_path: Path, text: str, match: st
 def test_the_recognizer_stage_schedules_the_configured_first_decision() -> None:
     from acousticdiffusion.runtime.build import load_stage
 
-    assert load_stage(RuntimeConfig()).scheduler.first_samples == 8000  # 0: one hop, as the later ones
+    assert load_stage(RuntimeConfig()).scheduler.first_samples == 4000  # the default: 0.25 s
+    one_hop = RuntimeConfig(runtime=dataclasses.replace(LoopConfig(), recognizer_first_s=0.0))
+    assert load_stage(one_hop).scheduler.first_samples == 8000  # 0: one hop, as the later ones
     cfg = RuntimeConfig(runtime=dataclasses.replace(LoopConfig(), recognizer_first_s=0.25))
     stage = load_stage(cfg)
     assert (stage.scheduler.first_samples, stage.scheduler.hop_samples) == (4000, 8000)

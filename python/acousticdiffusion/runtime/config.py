@@ -91,7 +91,7 @@ class LoopConfig:
     min_replan_s: float = 0.3
     recognizer_hop_s: float = 0.5
     """Each active track is recognized every this many seconds of its audio, off the tick thread."""
-    recognizer_first_s: float = 0.0
+    recognizer_first_s: float = 0.25
     """A track's first recognition after this much of its audio (0: after ``recognizer_hop_s``, as the
     later ones). Earlier than a hop it can only open the gate: read as non-speech it is reported but
     left out of the track's speech evidence (docs/recognizer.md)."""
