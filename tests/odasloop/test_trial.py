@@ -444,6 +444,13 @@ def test_odas_loop_cli_without_odaslive_is_a_clear_error(monkeypatch: pytest.Mon
     assert "introlab/odas" in caplog.text
 
 
+def test_odas_loop_cli_refuses_an_unknown_model_before_any_trial(tmp_path: Path, caplog) -> None:
+    from acousticdiffusion import cli
+
+    assert cli.main(["odas-loop", "--scene", "caller_only", "--recognizer", "recognizer/nope", "--out", str(tmp_path)]) == 2
+    assert "`odas-loop --recognizer` = 'recognizer/nope'" in caplog.text and not any(tmp_path.iterdir())
+
+
 # ---- table ------------------------------------------------------------------------------------------
 def _fake_result(scene: str, ctl: str, final: float) -> dict:
     return {"scene": scene, "seed": 0, "controller": ctl, "odas_restarts": 0, "render_cpu_s_per_audio_s": 0.1,

@@ -117,11 +117,17 @@ def run(args: argparse.Namespace) -> int:
     if not names:
         log.error("give --scene NAME (shipped: %s) or --all", ", ".join(shipped_scenes()))
         return 2
+    from acousticdiffusion.errors import ModelNotFoundError
+    from acousticdiffusion.resources import resolve_model
+
     try:
+        for key, ref in (("--policy", args.policy), ("--recognizer", args.recognizer)):
+            if ref is not None:  # before any trial: the trial's runtime would exit at once
+                resolve_model(ref, f"odas-loop {key}")
         extra = runtime_args(args)
         binary = find_odaslive()
         scenes = [resolve_scene(n) for n in names]
-    except (OdasliveMissing, ConfigError, ValueError) as exc:
+    except (OdasliveMissing, ConfigError, ValueError, ModelNotFoundError) as exc:
         log.error("%s", exc)
         return 2
     controllers = ("runtime", "odas-goal") if args.controller == "both" else (args.controller,)
