@@ -7,7 +7,14 @@ from pathlib import Path
 import pytest
 
 from acousticdiffusion import resources
-from acousticdiffusion.resources import ModelNotFoundError, models_dir, resolve_model, shipped_config, shipped_models
+from acousticdiffusion.resources import (
+    ModelNotFoundError,
+    check_models,
+    models_dir,
+    resolve_model,
+    shipped_config,
+    shipped_models,
+)
 
 
 def test_shipped_models_and_configs_live_inside_the_package() -> None:
@@ -34,6 +41,13 @@ def test_a_model_reference_is_a_folder_or_a_shipped_name(tmp_path: Path, monkeyp
         resolve_model("", "--model")
     with pytest.raises(ModelNotFoundError):
         resolve_model(tmp_path / "absent")  # an absolute path is never looked up among shipped models
+
+
+def test_check_models_resolves_the_given_ones_and_names_the_failing_option() -> None:
+    got = check_models("demo", {"--policy": "policy", "--recognizer": None})
+    assert got == {"--policy": models_dir() / "policy"}  # None is the command's default: not looked up
+    with pytest.raises(ModelNotFoundError, match=r"odas-loop --recognizer` = 'recognizer/nope'"):
+        check_models("odas-loop", {"--policy": "policy", "--recognizer": "recognizer/nope"})
 
 
 def test_models_dir_can_be_replaced_as_a_whole(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

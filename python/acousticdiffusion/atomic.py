@@ -1,7 +1,7 @@
-"""Atomic file writes: a crash never leaves a half-written report, dataset shard or checkpoint.
+"""Atomic writes: a crash never leaves a half-written report, dataset shard, checkpoint or scene.
 
-Each writer writes a temporary file in the destination folder, flushes it to disk and renames it
-over the destination (``os.replace`` is atomic on POSIX and Windows).
+Each writer writes a temporary file (or folder) in the destination's folder, flushes it to disk and
+renames it over the destination (``os.replace`` is atomic on POSIX and Windows).
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -32,6 +33,27 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def folder(final: str | Path) -> Iterator[Path]:
+    """Yield an empty hidden folder beside ``final``; on success it becomes ``final``, on error it is removed.
+
+    For a corpus scene or any other folder of files that must appear whole or not at all. ``final``
+    must not exist yet (a FileExistsError naming it, before anything is written): resumable writers
+    skip what is already there instead of overwriting it.
+    """
+    final = Path(final)
+    if final.exists():
+        raise FileExistsError(f"{final}: already exists; an atomic folder is only ever created, never replaced")
+    final.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{final.name}-", suffix=".tmp", dir=final.parent))
+    os.chmod(work, 0o755)  # mkdtemp makes 0700; results are meant to be shared and read
+    try:
+        yield work
+        os.replace(work, final)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def write_with(path: str | Path, mode: str, writer: Callable[[IO[Any]], None]) -> Path:

@@ -343,12 +343,10 @@ Policy `{_model_name(m['policy'])}`, recognizer `{_model_name(m['recognizer'])}`
 def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     from acousticdiffusion.errors import ModelNotFoundError
-    from acousticdiffusion.resources import resolve_model
+    from acousticdiffusion.resources import check_models
 
     try:  # before two processes start and the emulator waits for a runtime that cannot load its models
-        for key, ref in (("--policy", args.policy), ("--recognizer", args.recognizer)):
-            if ref is not None:
-                resolve_model(ref, f"demo {key}")
+        check_models("demo", {"--policy": args.policy, "--recognizer": args.recognizer})
     except ModelNotFoundError as exc:
         log.error("%s", exc)
         return 2

@@ -75,6 +75,15 @@ def resolve_model(ref: str | os.PathLike[str], key: str = "model") -> Path:
     )
 
 
+def check_models(command: str, refs: dict[str, str | os.PathLike[str] | None]) -> dict[str, Path]:
+    """Resolve every given model reference of ``command`` (``{"--policy": ref, ...}``; None = the default).
+
+    For commands that start processes which would each load them: a wrong name fails before anything
+    starts, with a ModelNotFoundError naming the command, the option and the value.
+    """
+    return {key: resolve_model(ref, f"{command} {key}") for key, ref in refs.items() if ref is not None}
+
+
 def configs_dir() -> Path:
     """The default configs shipped inside the package (each holds every built-in default)."""
     return package_dir() / "configs"

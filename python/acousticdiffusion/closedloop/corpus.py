@@ -27,9 +27,6 @@ import json
 import logging
 import lzma
 import math
-import os
-import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -151,16 +148,11 @@ def record_scene(i: int, spec: EmulatedCorpusSpec, root: Path, cfg: SynthConfig,
 
     truth, ssl, sst, audio = simulate_scene(i, spec, cfg, library)
     final = root / "scenes" / f"{i:04d}"
-    final.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{final.name}-", dir=final.parent))
-    try:
+    with atomic.folder(final) as work:
         (work / "ssl.json.xz").write_bytes(lzma.compress(b"".join(ssl), preset=6))
         (work / "sst.json.xz").write_bytes(lzma.compress(b"".join(sst), preset=6))
         sf.write(str(work / "separated.flac"), audio, 16000, format="FLAC", subtype="PCM_16")
         (work / "truth.json").write_text(json.dumps(truth, indent=1))
-        os.replace(work, final)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
     return scene_entry(final)
 
 

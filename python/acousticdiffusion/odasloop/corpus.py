@@ -24,7 +24,6 @@ import json
 import logging
 import lzma
 import math
-import os
 import shutil
 import tempfile
 import time
@@ -138,18 +137,13 @@ def record_scene(i: int, spec: CorpusSpec, root: Path, binary: Path) -> dict[str
 
     scene, motion = sample_scene(i, spec)
     final = root / "scenes" / scene.name
-    final.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{scene.name}-", dir=final.parent))
-    try:
-        result = run_trial(scene, TrialSettings(controller="none", pace="lockstep", seed=i, motion=motion), work / "trial", binary)
+    with atomic.folder(final) as pack, \
+            tempfile.TemporaryDirectory(prefix=f".{scene.name}-trial-", dir=final.parent) as scratch:
+        trial = Path(scratch) / "trial"
+        result = run_trial(scene, TrialSettings(controller="none", pace="lockstep", seed=i, motion=motion), trial, binary)
         if result["odas_restarts"]:
             raise RuntimeError(f"odaslive crashed {result['odas_restarts']} time(s) on corpus scene {i}; not kept")
-        pack = work / "pack"
-        pack.mkdir()
-        _pack(work / "trial", pack, scene, motion, result, i)
-        os.replace(pack, final)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+        _pack(trial, pack, scene, motion, result, i)
     return scene_entry(final)
 
 

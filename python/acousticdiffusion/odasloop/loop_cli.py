@@ -118,12 +118,10 @@ def run(args: argparse.Namespace) -> int:
         log.error("give --scene NAME (shipped: %s) or --all", ", ".join(shipped_scenes()))
         return 2
     from acousticdiffusion.errors import ModelNotFoundError
-    from acousticdiffusion.resources import resolve_model
+    from acousticdiffusion.resources import check_models
 
-    try:
-        for key, ref in (("--policy", args.policy), ("--recognizer", args.recognizer)):
-            if ref is not None:  # before any trial: the trial's runtime would exit at once
-                resolve_model(ref, f"odas-loop {key}")
+    try:  # before any trial: the trial's runtime would exit at once
+        check_models("odas-loop", {"--policy": args.policy, "--recognizer": args.recognizer})
         extra = runtime_args(args)
         binary = find_odaslive()
         scenes = [resolve_scene(n) for n in names]
