@@ -35,3 +35,19 @@ def test_odas_energy_reaches_the_trial_and_a_bad_pair_is_refused(capsys: pytest.
         with pytest.raises(SystemExit):
             parse("--odas-energy", bad)
         assert "--odas-energy" in capsys.readouterr().err
+
+
+def test_array_side_reaches_renderer_and_profile_and_a_bad_side_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    from acousticdiffusion.odasloop.array import ArrayGeometry, OdasProfile
+
+    assert trial_settings(parse(), "runtime", 0, ()).geometry == ArrayGeometry()
+    got = trial_settings(parse("--array-side", "0.2"), "runtime", 0, ())
+    assert got.geometry.side_m == 0.2
+    # one geometry serves the room renderer and odaslive's profile: the mics the profile lists are these
+    radius = float(got.geometry.mics[0, 0])
+    assert radius == pytest.approx(0.2 / 2 ** 0.5)
+    assert f"mu = ({radius:+.5f}, +0.00000, +0.00000)" in OdasProfile(1, 2, 3, 4, geometry=got.geometry).text()
+    for bad in ("0", "2", "wide"):
+        with pytest.raises(SystemExit):
+            parse("--array-side", bad)
+        assert "--array-side" in capsys.readouterr().err

@@ -18,7 +18,7 @@ import json
 import logging
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from acousticdiffusion import atomic
 
@@ -36,6 +36,16 @@ def energy_pair(text: str) -> tuple[float, float]:
         return check_energy_mu(tuple(text.split(",")), "--odas-energy")  # type: ignore[arg-type]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"{exc} (e.g. 0.3,0.15)") from None
+
+
+def array_side(text: str) -> float:
+    """Metres for ``--array-side``, checked as ``ArrayGeometry`` checks it."""
+    from acousticdiffusion.odasloop.array import ArrayGeometry
+
+    try:
+        return ArrayGeometry(side_m=float(text)).side_m
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--array-side {text!r}: {exc}") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="ACTIVE,INACTIVE",
                         help="SST energy model of our odaslive profile: mean potential energy of an active source "
                              "and of noise (default: the profile's 0.3,0.15; lower tracks quieter callers, and more noise)")
+    parser.add_argument("--array-side", type=array_side, default=None, metavar="M",
+                        help="side of the robot's square 4-mic array in metres, for the room renderer and the odaslive "
+                             "profile alike (default: the ReSpeaker-size 0.0646; wider resolves nearby talkers better)")
 
 
 def runtime_args(args: argparse.Namespace) -> tuple[str, ...]:
@@ -91,11 +104,17 @@ def write_table(root: Path) -> Path:
 
 def trial_settings(args: argparse.Namespace, controller: str, seed: int, extra: tuple[str, ...]) -> TrialSettings:
     """One trial's settings from the command line."""
+    from acousticdiffusion.odasloop.array import ArrayGeometry
     from acousticdiffusion.odasloop.trial import TrialSettings
 
+    optional: dict[str, Any] = {}
+    if args.odas_energy:
+        optional["odas_energy_mu"] = args.odas_energy
+    if args.array_side is not None:
+        optional["geometry"] = ArrayGeometry(side_m=args.array_side)
     return TrialSettings(controller=controller, pace=args.pace, seed=seed, duration_s=args.duration,
                          policy=args.policy, recognizer=args.recognizer, kill_odas_at_s=args.kill_odas_at, runtime_args=extra,
-                         **({"odas_energy_mu": args.odas_energy} if args.odas_energy else {}))
+                         **optional)
 
 
 def run(args: argparse.Namespace) -> int:
