@@ -373,12 +373,18 @@ def test_trial_machinery_survives_and_counts_a_crash(tmp_path: Path, wav: Path, 
     """Against the stand-in process: lock-step pacing, the tee, a crash at hop 100 and the restart,
     the odas-goal baseline, the capture folders."""
     from acousticdiffusion.odas.captures import read_capture
+    from acousticdiffusion.odasloop.array import ArrayGeometry
     from acousticdiffusion.odasloop.trial import TrialSettings, run_trial
 
     monkeypatch.setenv("FAKE_ODAS_DIE_AT", "100")
     monkeypatch.setenv("FAKE_ODAS_MARK", str(tmp_path / "died-once"))
     sc = _scene(tmp_path, wav)
-    res = run_trial(sc, TrialSettings(controller="odas-goal", pace="lockstep"), tmp_path / "trial", _fake_binary(tmp_path))
+    settings = TrialSettings(controller="odas-goal", pace="lockstep", geometry=ArrayGeometry(side_m=0.1),
+                             odas_energy_mu=(0.25, 0.1))
+    res = run_trial(sc, settings, tmp_path / "trial", _fake_binary(tmp_path))
+    # a screen's profile is in its record, and it is what the stand-in was given
+    assert res["odas_profile"] == {"array_side_m": 0.1, "energy_mu": [0.25, 0.1]}
+    assert "mu = 0.25;" in (tmp_path / "trial" / "odas.cfg").read_text()
     assert res["odas_restarts"] == 1 and len(res["odas_generations"]) == 2
     assert res["odas_exit_codes"][0] == 3 and res["odas_exit_codes"][-1] == 0
     assert res["pacing"]["blocks"] == 30 and res["pacing"]["late_hops"] == 0

@@ -390,6 +390,7 @@ def _result(scene: LoopScene, settings: TrialSettings, clips: list[int], poses: 
         "pace": settings.pace, "duration_s": duration, "policy": runtime_policy(settings.policy) if settings.controller == "runtime" else None,
         "room": dataclasses.asdict(scene.room), "robot_start": list(scene.robot.start),
         "base_height_m": scene.robot.base_height_m, "array_yaw_deg": math.degrees(ext.array_yaw),
+        "odas_profile": {"array_side_m": settings.geometry.side_m, "energy_mu": list(settings.odas_energy_mu)},
         "sources": [{**dataclasses.asdict(s), "clip": c} for s, c in zip(scene.sources, clips)],
         "approach": None if appr is None else {k: v for k, v in appr.items() if not isinstance(v, np.ndarray)},
         "odas": acc, "tracks": score.associate(sst, truth_az, names, ext.min_activity),
