@@ -51,3 +51,14 @@ def test_array_side_reaches_renderer_and_profile_and_a_bad_side_is_refused(capsy
         with pytest.raises(SystemExit):
             parse("--array-side", bad)
         assert "--array-side" in capsys.readouterr().err
+
+
+def test_odas_probation_reaches_the_trial_and_a_bad_pair_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    from acousticdiffusion.odasloop.array import PROBATION
+
+    assert trial_settings(parse(), "runtime", 0, ()).odas_probation == PROBATION
+    assert trial_settings(parse("--odas-probation", "40,0.6"), "runtime", 0, ()).odas_probation == (40, 0.6)
+    for bad in ("0,0.8", "40", "40,1.5", "x,0.8"):
+        with pytest.raises(SystemExit):
+            parse("--odas-probation", bad)
+        assert "--odas-probation" in capsys.readouterr().err

@@ -177,6 +177,19 @@ def test_profile_writes_the_sst_energy_model_it_is_given_and_refuses_a_reversed_
             TrialSettings(odas_energy_mu=bad)  # type: ignore[arg-type]
 
 
+def test_profile_writes_the_sst_probation_it_is_given_and_refuses_a_bad_one() -> None:
+    from acousticdiffusion.odasloop.trial import TrialSettings
+
+    sst = lambda p: p.text().split("sst: {")[1].split("sss: {")[0]  # noqa: E731
+    assert "N_prob = 5; theta_prob = 0.8;" in sst(OdasProfile(1, 2, 3, 4))  # ODAS's ReSpeaker numbers
+    assert "N_prob = 40; theta_prob = 0.6;" in sst(OdasProfile(1, 2, 3, 4, probation=(40, 0.6)))
+    for bad in ((0, 0.8), (5.5, 0.8), (5, 1.0), (5, 0.0), (5,), ("a", 0.8)):
+        with pytest.raises(ValueError, match="probation"):
+            OdasProfile(1, 2, 3, 4, probation=bad)  # type: ignore[arg-type]
+        with pytest.raises(ValueError, match="odas_probation"):  # refused before a trial starts anything
+            TrialSettings(odas_probation=bad)  # type: ignore[arg-type]
+
+
 # ---- renderer ---------------------------------------------------------------------------------------
 def test_early_rir_puts_each_image_at_its_delay_and_distance_loss() -> None:
     im = _Images(pos=np.array([[3.0, 0.0, 0.0]]), gain=np.array([1.0]), t_cut=0.05, tail=np.zeros((2, 10)))
@@ -380,11 +393,12 @@ def test_trial_machinery_survives_and_counts_a_crash(tmp_path: Path, wav: Path, 
     monkeypatch.setenv("FAKE_ODAS_MARK", str(tmp_path / "died-once"))
     sc = _scene(tmp_path, wav)
     settings = TrialSettings(controller="odas-goal", pace="lockstep", geometry=ArrayGeometry(side_m=0.1),
-                             odas_energy_mu=(0.25, 0.1))
+                             odas_energy_mu=(0.25, 0.1), odas_probation=(30, 0.7))
     res = run_trial(sc, settings, tmp_path / "trial", _fake_binary(tmp_path))
     # a screen's profile is in its record, and it is what the stand-in was given
-    assert res["odas_profile"] == {"array_side_m": 0.1, "energy_mu": [0.25, 0.1]}
-    assert "mu = 0.25;" in (tmp_path / "trial" / "odas.cfg").read_text()
+    assert res["odas_profile"] == {"array_side_m": 0.1, "energy_mu": [0.25, 0.1], "probation": [30, 0.7]}
+    cfg = (tmp_path / "trial" / "odas.cfg").read_text()
+    assert "mu = 0.25;" in cfg and "N_prob = 30; theta_prob = 0.7;" in cfg
     assert res["odas_restarts"] == 1 and len(res["odas_generations"]) == 2
     assert res["odas_exit_codes"][0] == 3 and res["odas_exit_codes"][-1] == 0
     assert res["pacing"]["blocks"] == 30 and res["pacing"]["late_hops"] == 0

@@ -68,6 +68,24 @@ ENERGY_MU = (0.3, 0.15)
 """ODAS's ReSpeaker-profile SST energy model (active, inactive potential energy means)."""
 
 
+PROBATION = (5, 0.8)
+"""ODAS's ReSpeaker-profile SST probation: a new track is confirmed after this many hops if the mean
+probability that its potentials are a real source reached the threshold, else dropped."""
+
+
+def check_probation(probation: tuple[int, float], name: str = "OdasProfile.probation") -> tuple[int, float]:
+    """``probation`` as (hops, threshold) if ``1 <= hops <= 1000`` and ``0 < threshold < 1``, else a ValueError naming ``name``."""
+    try:
+        hops_f, theta = (float(v) for v in probation)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {probation!r}: want two numbers (hops, threshold)") from None
+    if hops_f != int(hops_f) or not 1 <= hops_f <= 1000:
+        raise ValueError(f"{name} = {probation!r}: hops must be a whole number in 1..1000")
+    if not 0.0 < theta < 1.0:
+        raise ValueError(f"{name} = {probation!r}: threshold must be in (0, 1)")
+    return int(hops_f), theta
+
+
 def check_energy_mu(mu: tuple[float, float], name: str = "OdasProfile.energy_mu") -> tuple[float, float]:
     """``mu`` as (active, inactive) floats if ``0 < inactive < active < 1``, else a ValueError naming ``name``."""
     try:
@@ -103,6 +121,9 @@ class OdasProfile:
     """SST's energy model: the mean SSL potential energy of an active source and of an inactive
     (noise) potential, both with variance 0.0025. A potential's energy decides how likely it is a
     source: lower means a quieter (farther) talker gets a track, and more noise does too."""
+    probation: tuple[int, float] = PROBATION
+    """SST's probation of a new track (``N_prob`` hops, ``theta_prob``): longer asks a new source to
+    keep its direction for longer before it becomes a track."""
 
     def __post_init__(self) -> None:
         if self.separation not in ("dgss", "dds", "dmvdr"):
@@ -111,6 +132,7 @@ class OdasProfile:
         if not 0.0 < a < b <= 180.0:
             raise ValueError(f"OdasProfile.spatial_filter_deg = {self.spatial_filter_deg!r}: need 0 < a < b <= 180")
         check_energy_mu(self.energy_mu)
+        check_probation(self.probation)
         for name in ("raw_port", "ssl_port", "sst_port", "separated_port"):
             p = getattr(self, name)
             if not 1 <= p <= 65535:
@@ -164,7 +186,7 @@ sst: {{
     inactive = ( {{ weight = 1.0; mu = {self.energy_mu[1]:g}; sigma2 = 0.0025; }} );
     sigmaR2_prob = 0.0025; sigmaR2_active = 0.0225; sigmaR2_target = 0.0025;
     Pfalse = 0.1; Pnew = 0.1; Ptrack = 0.8;
-    theta_new = 0.9; N_prob = 5; theta_prob = 0.8;
+    theta_new = 0.9; N_prob = {self.probation[0]}; theta_prob = {self.probation[1]:g};
     N_inactive = ({', '.join(str(n) for n in self.n_inactive)});
     theta_inactive = 0.9;
     kalman: {{ sigmaQ = 0.001; }};

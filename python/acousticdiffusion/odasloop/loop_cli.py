@@ -38,6 +38,16 @@ def energy_pair(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(f"{exc} (e.g. 0.3,0.15)") from None
 
 
+def probation_pair(text: str) -> tuple[int, float]:
+    """``HOPS,THRESHOLD`` for ``--odas-probation``, checked as the profile checks it."""
+    from acousticdiffusion.odasloop.array import check_probation
+
+    try:
+        return check_probation(tuple(text.split(",")), "--odas-probation")  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (e.g. 5,0.8)") from None
+
+
 def array_side(text: str) -> float:
     """Metres for ``--array-side``, checked as ``ArrayGeometry`` checks it."""
     from acousticdiffusion.odasloop.array import ArrayGeometry
@@ -77,9 +87,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="ACTIVE,INACTIVE",
                         help="SST energy model of our odaslive profile: mean potential energy of an active source "
                              "and of noise (default: the profile's 0.3,0.15; lower tracks quieter callers, and more noise)")
+    parser.add_argument("--odas-probation", type=probation_pair, default=None, metavar="HOPS,THRESHOLD",
+                        help="SST probation of a new track in our odaslive profile: hops before it is confirmed and "
+                             "the mean source probability it needs (default: the profile's 5,0.8)")
     parser.add_argument("--array-side", type=array_side, default=None, metavar="M",
                         help="side of the robot's square 4-mic array in metres, for the room renderer and the odaslive "
-                             "profile alike (default: the ReSpeaker-size 0.0646; wider resolves nearby talkers better)")
+                             "profile alike (default: the ReSpeaker-size 0.0646; for screens, docs/odas.md)")
 
 
 def runtime_args(args: argparse.Namespace) -> tuple[str, ...]:
@@ -110,6 +123,8 @@ def trial_settings(args: argparse.Namespace, controller: str, seed: int, extra: 
     optional: dict[str, Any] = {}
     if args.odas_energy:
         optional["odas_energy_mu"] = args.odas_energy
+    if args.odas_probation:
+        optional["odas_probation"] = args.odas_probation
     if args.array_side is not None:
         optional["geometry"] = ArrayGeometry(side_m=args.array_side)
     return TrialSettings(controller=controller, pace=args.pace, seed=seed, duration_s=args.duration,

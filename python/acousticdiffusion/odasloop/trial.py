@@ -38,7 +38,14 @@ import numpy as np
 from acousticdiffusion import atomic
 from acousticdiffusion.odas.link_config import OdasConfig
 from acousticdiffusion.odasloop import score
-from acousticdiffusion.odasloop.array import ENERGY_MU, ArrayGeometry, OdasProfile, check_energy_mu
+from acousticdiffusion.odasloop.array import (
+    ENERGY_MU,
+    PROBATION,
+    ArrayGeometry,
+    OdasProfile,
+    check_energy_mu,
+    check_probation,
+)
 from acousticdiffusion.odasloop.odaslive import OdasDied, OdasProcess, find_odaslive
 from acousticdiffusion.odasloop.render import BLOCK, SAMPLE_RATE, RoomRenderer, source_signal, to_s16le
 from acousticdiffusion.odasloop.robot import OdasGoalController, PathController, ScriptedMotion, Unicycle
@@ -79,6 +86,8 @@ class TrialSettings:
     extrinsic: OdasConfig = OdasConfig()
     odas_energy_mu: tuple[float, float] = ENERGY_MU
     """SST's energy model of our odaslive profile (``OdasProfile.energy_mu``: active, inactive)."""
+    odas_probation: tuple[int, float] = PROBATION
+    """SST's probation of a new track in our odaslive profile (``OdasProfile.probation``: hops, threshold)."""
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -88,6 +97,7 @@ class TrialSettings:
         if self.duration_s < 0 or self.kill_odas_at_s < 0 or self.max_restarts < 0:
             raise ValueError("duration_s, kill_odas_at_s and max_restarts must be >= 0")
         check_energy_mu(self.odas_energy_mu, "odas_energy_mu")  # before a trial starts anything
+        check_probation(self.odas_probation, "odas_probation")
 
 
 def runtime_policy(policy: str | None) -> str:
@@ -276,7 +286,8 @@ def run_trial(scene: LoopScene, settings: TrialSettings, out: Path, binary: Path
         controller = settings.motion
     profile = atomic.write_text(out / "odas.cfg", OdasProfile(feed.port, tee.ports["ssl"], tee.ports["sst"],
                                                               tee.ports["separated"], geometry=geo,
-                                                              energy_mu=settings.odas_energy_mu).text())
+                                                              energy_mu=settings.odas_energy_mu,
+                                                              probation=settings.odas_probation).text())
     pacing = Pacing()
     poses = [(0.0, *robot.pose)]
     clipped = 0
@@ -390,7 +401,8 @@ def _result(scene: LoopScene, settings: TrialSettings, clips: list[int], poses: 
         "pace": settings.pace, "duration_s": duration, "policy": runtime_policy(settings.policy) if settings.controller == "runtime" else None,
         "room": dataclasses.asdict(scene.room), "robot_start": list(scene.robot.start),
         "base_height_m": scene.robot.base_height_m, "array_yaw_deg": math.degrees(ext.array_yaw),
-        "odas_profile": {"array_side_m": settings.geometry.side_m, "energy_mu": list(settings.odas_energy_mu)},
+        "odas_profile": {"array_side_m": settings.geometry.side_m, "energy_mu": list(settings.odas_energy_mu),
+                         "probation": list(settings.odas_probation)},
         "sources": [{**dataclasses.asdict(s), "clip": c} for s, c in zip(scene.sources, clips)],
         "approach": None if appr is None else {k: v for k, v in appr.items() if not isinstance(v, np.ndarray)},
         "odas": acc, "tracks": score.associate(sst, truth_az, names, ext.min_activity),
