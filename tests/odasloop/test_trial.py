@@ -183,6 +183,8 @@ def test_profile_writes_the_sst_probation_it_is_given_and_refuses_a_bad_one() ->
     sst = lambda p: p.text().split("sst: {")[1].split("sss: {")[0]  # noqa: E731
     assert "N_prob = 5; theta_prob = 0.8;" in sst(OdasProfile(1, 2, 3, 4))  # ODAS's ReSpeaker numbers
     assert "N_prob = 40; theta_prob = 0.6;" in sst(OdasProfile(1, 2, 3, 4, probation=(40, 0.6)))
+    assert "N_prob = 40;" in sst(OdasProfile(1, 2, 3, 4, probation=(40.0, 0.6)))  # libconfig wants an int
+    assert TrialSettings(odas_probation=(40.0, 0.6)).odas_probation == (40, 0.6)  # and trial.json records that
     for bad in ((0, 0.8), (5.5, 0.8), (5, 1.0), (5, 0.0), (5,), ("a", 0.8)):
         with pytest.raises(ValueError, match="probation"):
             OdasProfile(1, 2, 3, 4, probation=bad)  # type: ignore[arg-type]

@@ -69,8 +69,9 @@ ENERGY_MU = (0.3, 0.15)
 
 
 PROBATION = (5, 0.8)
-"""ODAS's ReSpeaker-profile SST probation: a new track is confirmed after this many hops if the mean
-probability that its potentials are a real source reached the threshold, else dropped."""
+"""ODAS's ReSpeaker-profile SST probation: a new track is confirmed after this many hops if its mean
+activity over them (the tracker's probability that the track is observed) reached the threshold,
+else dropped."""
 
 
 def check_probation(probation: tuple[int, float], name: str = "OdasProfile.probation") -> tuple[int, float]:
@@ -132,7 +133,7 @@ class OdasProfile:
         if not 0.0 < a < b <= 180.0:
             raise ValueError(f"OdasProfile.spatial_filter_deg = {self.spatial_filter_deg!r}: need 0 < a < b <= 180")
         check_energy_mu(self.energy_mu)
-        check_probation(self.probation)
+        object.__setattr__(self, "probation", check_probation(self.probation))  # (40.0, 0.6) renders N_prob = 40
         for name in ("raw_port", "ssl_port", "sst_port", "separated_port"):
             p = getattr(self, name)
             if not 1 <= p <= 65535:

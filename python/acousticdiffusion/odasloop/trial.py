@@ -97,7 +97,7 @@ class TrialSettings:
         if self.duration_s < 0 or self.kill_odas_at_s < 0 or self.max_restarts < 0:
             raise ValueError("duration_s, kill_odas_at_s and max_restarts must be >= 0")
         check_energy_mu(self.odas_energy_mu, "odas_energy_mu")  # before a trial starts anything
-        check_probation(self.odas_probation, "odas_probation")
+        object.__setattr__(self, "odas_probation", check_probation(self.odas_probation, "odas_probation"))
 
 
 def runtime_policy(policy: str | None) -> str:
