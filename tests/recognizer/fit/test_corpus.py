@@ -56,6 +56,10 @@ def test_score_rates_and_latency() -> None:
     assert s["per_class"]["caller_male"] == {"n": 3, "rate": pytest.approx(2 / 3)}
     assert s["per_class"]["music"]["rate"] == 0.5 and s["per_class"]["phantom"]["rate"] == 1.0
     assert s["per_distractor"]["caller_male | music"]["n"] == 3
+    # by the number of other sources: the caller_male track (one other: music) and the lone caller apart
+    assert s["per_other_sources"]["speech | 1"] == {"n": 3, "rate": pytest.approx(2 / 3)}
+    assert s["per_other_sources"]["speech | 0"] == {"n": 2, "rate": 0.0}
+    assert s["per_other_sources"]["non-speech | 1"]["n"] == 2 and s["per_other_sources"]["non-speech | 0"]["n"] == 1
     assert s["confusion"]["music"] == {"ATTRACT": 1, "NEUTRAL": 1}
     assert s["latency_callers"] == 2 and s["latency_missed"] == 1
     assert sorted(s["latency_s"]) == [pytest.approx(1.0), float("inf")]
@@ -72,6 +76,7 @@ def test_report_and_recognition_model_commands_on_the_slice(tmp_path: Path) -> N
     assert rep["tracks"] == 3 and rep["score"]["latency_callers"] == 1
     md = (tmp_path / "r" / "report.md").read_text()
     assert "| class | competing source | decisions | correct |\n|---|---|---|---|" in md
+    assert "| speech? | other sources in the scene | decisions | correct |\n|---|---|---|---|" in md
     assert (tmp_path / "r" / "latency.png").stat().st_size > 1000
     out = tmp_path / "stats.json"
     assert cli.main(["fit-recognition-model", "--corpus", str(SLICE), "--split", "all", "--out", str(out)]) == 0

@@ -141,11 +141,13 @@ def level_bin(level_db: float | None) -> str:
 
 def score(decisions: Sequence[TrackDecisions]) -> dict:
     """Correct-decision rates (ATTRACT for speech, NEUTRAL otherwise) per class, per (class,
-    distractor) and per (speech?, level bin); caller latency from first sound to the first ATTRACT
+    distractor), per (speech?, level bin) and per (speech?, number of other sources in the scene:
+    the bar's "with any one distractor present" is the 1 row); caller latency from first sound to the first ATTRACT
     of any of its tracks (a caller never attracted counts as a miss: ``latency_missed``)."""
     by_cls: dict[str, list[bool]] = defaultdict(list)
     by_dis: dict[str, list[bool]] = defaultdict(list)
     by_lvl: dict[str, list[bool]] = defaultdict(list)
+    by_others: dict[str, list[bool]] = defaultdict(list)
     confusion: dict[str, list[int]] = defaultdict(lambda: [0, 0])
     first: dict[tuple[str, str], float] = {}
     onset: dict[tuple[str, str], float] = {}
@@ -156,6 +158,7 @@ def score(decisions: Sequence[TrackDecisions]) -> dict:
         by_cls[tr.cls] += ok
         by_dis[f"{tr.cls} | {tr.distractor}"] += ok
         by_lvl[f"{'speech' if tr.speech else 'non-speech'} | {level_bin(tr.level_db)}"] += ok
+        by_others[f"{'speech' if tr.speech else 'non-speech'} | {len(tr.others)}"] += ok
         confusion[tr.cls][0] += int(d.attract.sum())
         confusion[tr.cls][1] += int((~d.attract).sum())
         if tr.role == "caller":
@@ -176,6 +179,7 @@ def score(decisions: Sequence[TrackDecisions]) -> dict:
         "per_class": {c: _rate(v) for c, v in sorted(by_cls.items())},
         "per_distractor": {c: _rate(v) for c, v in sorted(by_dis.items())},
         "per_level": {c: _rate(v) for c, v in sorted(by_lvl.items())},
+        "per_other_sources": {c: _rate(v) for c, v in sorted(by_others.items())},
         "confusion": {c: {"ATTRACT": a, "NEUTRAL": b} for c, (a, b) in sorted(confusion.items())},
         "speech_attract": _rate(speech_ok),
         "nonspeech_neutral": _rate(non_ok),

@@ -69,6 +69,7 @@ def markdown(results: dict[str, dict[str, Any]]) -> str:
         lines += conf + [""]
         lines += _table("class", s["per_class"]) + _table("class | competing source", s["per_distractor"])
         lines += _table("speech? | level at 1 m", s["per_level"])
+        lines += _table("speech? | other sources in the scene", s["per_other_sources"])
     return "\n".join(lines)
 
 
