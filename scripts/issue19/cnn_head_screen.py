@@ -8,9 +8,9 @@ levelled to the track's RMS over those 2 s) and is trained on the corpus fit dec
   * "cnn": the CNN's logit alone;
   * "cnn + stats": the CNN's 32-d embedding concatenated with the 135 statistics, one linear layer.
 
-Both are trained for a fixed 3 epochs (set before looking at val; one epoch is 2.5-3.5 min here,
-and on a quarter of the fit scenes held out the CNN alone scored 93.1 % balanced after one epoch,
-91.8 % after two), shifted to their balanced threshold on the fit decisions, and scored
+Both are trained for a fixed 3 epochs (set before looking at val; one epoch is 2.5-3.5 min here; a
+first run of this screen that chose the epochs on a quarter of the fit scenes held out gave the CNN
+alone 93.1 % balanced after one epoch and 91.8 % after two, and was stopped there for time), shifted to their balanced threshold on the fit decisions, and scored
 with the shipped evidence accumulation (leak 0.7) on the val tracks beside the shipped head.
 Needs the inputs cache of `nonlinear_head_screen.py` (its OUT/inputs.npz) for the statistics and
 labels; writes the log-mel cache to OUT/mels.npy. About 25 minutes on the 2-core VM.
@@ -103,8 +103,7 @@ def make_net(n_stats: int, fuse: bool):  # type: ignore[no-untyped-def]
     return Net()
 
 
-def train(mel: np.ndarray, stats: np.ndarray, y: np.ndarray, fuse: bool, epochs: int, seed: int = 0,
-          held: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):  # type: ignore[no-untyped-def]
+def train(mel: np.ndarray, stats: np.ndarray, y: np.ndarray, fuse: bool, epochs: int, seed: int = 0):  # type: ignore[no-untyped-def]
     import torch
 
     torch.manual_seed(seed)
@@ -125,8 +124,7 @@ def train(mel: np.ndarray, stats: np.ndarray, y: np.ndarray, fuse: bool, epochs:
                                torch.tensor(s[i:i + 512], dtype=torch.float32)).numpy())
         return np.concatenate(out).astype(np.float64)
 
-    history = []
-    for ep in range(epochs):
+    for _ in range(epochs):
         net.train()
         for idx in torch.randperm(len(y), generator=g).split(128):
             i = idx.numpy()
@@ -136,14 +134,7 @@ def train(mel: np.ndarray, stats: np.ndarray, y: np.ndarray, fuse: bool, epochs:
             opt.zero_grad()
             loss.backward()
             opt.step()
-        if held is not None:
-            hm, hs, hy = held
-            p = logits(hm, hs) >= 0
-            yy = hy > 0.5
-            acc = 100 * 0.5 * (p[yy].mean() + (~p[~yy]).mean())
-            history.append(acc)
-            print(f"  epoch {ep + 1}: held-out balanced accuracy {acc:.1f}", flush=True)
-    return (lambda m, s: logits(m, s)), history
+    return lambda m, s: logits(m, s)
 
 
 def main() -> None:
@@ -161,7 +152,7 @@ def main() -> None:
     for fuse in (True, False):
         name = "cnn + stats" if fuse else "cnn"
         print(f"{name}: {EPOCHS} epochs on {fit.size} fit decisions", flush=True)
-        fn, _ = train(mel[fit] - mu, x[fit], a["y"][fit], fuse, EPOCHS)
+        fn = train(mel[fit] - mu, x[fit], a["y"][fit], fuse, EPOCHS)
         raw = fn(mel[fit] - mu, x[fit])
         thr = balanced_threshold(sigmoid(raw), a["y"][fit])
         sh = float(np.log(thr / (1 - thr)))
