@@ -28,6 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from nonlinear_head_screen import CKPT, FIT, VAL, score  # noqa: E402
 
+from acousticdiffusion import atomic
 from acousticdiffusion.logodds import sigmoid
 from acousticdiffusion.recognizer.backends.embedded.features import mel_filters, power_spectrum
 from acousticdiffusion.recognizer.checkpoint import RecognizerCheckpoint
@@ -72,8 +73,7 @@ def compute_mels(a: dict[str, np.ndarray], out: Path) -> np.ndarray:
     m = np.stack(mels)
     if m.shape[0] != a["y"].size:
         raise RuntimeError(f"{m.shape[0]} log-mels for {a['y'].size} decisions")
-    out.mkdir(parents=True, exist_ok=True)
-    np.save(cache, m)
+    atomic.write_with(cache, "wb", lambda fh: np.save(fh, m))  # a killed run leaves no half cache
     return m
 
 

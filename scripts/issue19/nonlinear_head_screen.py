@@ -30,6 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cross_track_screen import evidence  # noqa: E402
 
+from acousticdiffusion import atomic
 from acousticdiffusion.logodds import sigmoid
 from acousticdiffusion.recognizer.backends.embedded.backend import EmbeddedFeaturizer
 from acousticdiffusion.recognizer.canonicalize import WindowSpec
@@ -70,8 +71,7 @@ def compute(out: Path) -> dict[str, np.ndarray]:
                 rows["group"].append(np.full(n, f"{root.name}/{tr.scene}"))
                 rows["track"].append(np.full(n, f"{root.name}/{tr.scene}/{tr.track_id}"))
     arrays = {k: np.concatenate(v) for k, v in rows.items()}
-    out.mkdir(parents=True, exist_ok=True)
-    np.savez(cache, **arrays)
+    atomic.write_with(cache, "wb", lambda fh: np.savez(fh, **arrays))  # a killed run leaves no half cache
     return arrays
 
 
