@@ -499,6 +499,15 @@ def test_table_vi_rows_and_winner() -> None:
 
 
 # ---- corpus -----------------------------------------------------------------------------------------
+def test_corpus_spec_refuses_a_bad_size_naming_the_field() -> None:
+    from acousticdiffusion.odasloop.corpus import CorpusSpec
+
+    with pytest.raises(ValueError, match=r"CorpusSpec.scenes = 0"):
+        CorpusSpec(scenes=0)
+    with pytest.raises(ValueError, match=r"CorpusSpec.duration_s = 150.0"):
+        CorpusSpec(duration_s=150.0)
+
+
 def test_corpus_scenes_are_seeded_cover_every_class_and_split_by_scene() -> None:
     from acousticdiffusion.odasloop.corpus import CorpusSpec, sample_scene, split_of
     from acousticdiffusion.scenes.library import CLASSES

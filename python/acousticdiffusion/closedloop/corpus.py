@@ -54,6 +54,14 @@ CHUNK_HOPS = 25  # 0.2 s of hops per world step
 POSE_EVERY_S = 0.1
 
 
+def check_corpus_size(name: str, scenes: int, duration_s: float) -> None:
+    """A corpus spec's scene count (>= 1) and scene length (2..120 s), or a ValueError naming ``name``."""
+    if scenes < 1:
+        raise ValueError(f"{name}.scenes = {scenes}: must be >= 1")
+    if not 2.0 <= duration_s <= 120.0:
+        raise ValueError(f"{name}.duration_s = {duration_s}: must be within 2..120 s")
+
+
 @dataclasses.dataclass(frozen=True)
 class EmulatedCorpusSpec:
     scenes: int = 200
@@ -62,10 +70,7 @@ class EmulatedCorpusSpec:
     split: str = "fit"
 
     def __post_init__(self) -> None:
-        if self.scenes < 1:
-            raise ValueError(f"EmulatedCorpusSpec.scenes = {self.scenes}: must be >= 1")
-        if not 2.0 <= self.duration_s <= 120.0:
-            raise ValueError(f"EmulatedCorpusSpec.duration_s = {self.duration_s}: must be within 2..120 s")
+        check_corpus_size("EmulatedCorpusSpec", self.scenes, self.duration_s)
         if self.split not in SPLITS:
             raise ValueError(f"EmulatedCorpusSpec.split = {self.split!r}: must be one of {sorted(SPLITS)}")
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from acousticdiffusion import atomic
 from acousticdiffusion.angles import wrap
-from acousticdiffusion.closedloop.corpus import manifest, scene_entry, scene_folders
+from acousticdiffusion.closedloop.corpus import check_corpus_size, manifest, scene_entry, scene_folders
 from acousticdiffusion.odasloop.robot import ScriptedMotion
 from acousticdiffusion.odasloop.scene import LoopScene, RobotStart, RoomSpec, SourceSpec, validate
 from acousticdiffusion.scenes.library import CALLER_CLASSES, CLASSES, SPEAKER_CLASSES
@@ -54,8 +54,7 @@ class CorpusSpec:
     duration_s: float = 12.0
 
     def __post_init__(self) -> None:
-        if self.scenes < 1 or not (2.0 <= self.duration_s <= 120.0):
-            raise ValueError(f"CorpusSpec: scenes = {self.scenes} must be >= 1, duration_s = {self.duration_s} within 2..120")
+        check_corpus_size("CorpusSpec", self.scenes, self.duration_s)
 
 
 def split_of(i: int) -> str:
